@@ -1,0 +1,72 @@
+"""Scene-generation settings: one validated record, part of the dataset manifest (same settings → same bytes)."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from shopvrb2.catalog import OBJECT_SETS
+
+SPLITS = ("train", "val", "test")
+#: Full benchmark sizes: SHOP-VRB2 has 12000 scenes (1000/100/100 per family); YCB-VRB 30 test scenes.
+DEFAULT_SCENES = {"shop-vrb2": 12000, "ycb-vrb": 30}
+DEFAULT_SPLIT_RATIOS = {"shop-vrb2": (10.0, 1.0, 1.0), "ycb-vrb": (0.0, 0.0, 1.0)}
+
+
+class SceneSettings(BaseModel):
+    """How one scene is sampled, placed, settled and rendered."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    min_objects: int = Field(4, ge=1, le=8)
+    max_objects: int = Field(5, ge=1, le=8)
+    x_range: tuple[float, float] = (0.30, 0.70)
+    y_range: tuple[float, float] = (-0.30, 0.30)
+    margin: float = Field(0.045, ge=0.0, description="minimum gap between object footprints, metres")
+    min_weight_gap: float = Field(0.05, ge=0.0, lt=0.5, description="minimum relative weight difference in a scene")
+    weight_jitter: float = Field(0.05, ge=0.0, lt=0.5, description="weights are nominal × scale × (1 ± jitter)")
+    min_pixels: int = Field(50, ge=1, description="every object must cover at least this many pixels")
+    settle_s: float = Field(1.0, gt=0.0, description="most simulated seconds the objects may take to come to rest")
+    max_retries: int = Field(50, ge=1, description="pose draws per object before the scene is re-sampled")
+    max_attempts: int = Field(200, ge=1, description="scene re-samples before giving up with PlacementError")
+    width: int = Field(640, ge=64, le=1920)
+    height: int = Field(480, ge=48, le=1080)
+    png_compression: int = Field(1, ge=0, le=9)
+    msaa: int = Field(0, ge=0, le=8)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> SceneSettings:
+        if self.min_objects > self.max_objects:
+            raise ValueError(f"min_objects ({self.min_objects}) is larger than max_objects ({self.max_objects})")
+        for name in ("x_range", "y_range"):
+            lo, hi = getattr(self, name)
+            if lo >= hi:
+                raise ValueError(f"{name} must be (low, high) with low < high, got ({lo}, {hi})")
+        return self
+
+
+class GenerateConfig(BaseModel):
+    """A whole generation job. ``workers`` and ``executor`` do not change the output and are not recorded."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    dataset: str = "shop-vrb2"
+    scenes: int = Field(12000, gt=0)
+    seed: int = Field(0, ge=0)
+    split_ratios: tuple[float, float, float] = (10.0, 1.0, 1.0)
+    shard_size: int = Field(100, gt=0, le=2000, description="scenes per Parquet shard")
+    scene: SceneSettings = SceneSettings()
+
+    @field_validator("dataset")
+    @classmethod
+    def _known_dataset(cls, v: str) -> str:
+        OBJECT_SETS.get(v)  # raises UnregisteredName with the available names
+        return v
+
+    @field_validator("split_ratios")
+    @classmethod
+    def _positive_ratios(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
+        if any(r < 0 for r in v) or sum(v) <= 0:
+            raise ValueError(f"split ratios must be non-negative and not all zero, got {v}")
+        return v
+
+    def recorded(self) -> dict:
+        """The settings that determine the output bytes (stored in the manifest, checked on resume)."""
+        return self.model_dump(mode="json")

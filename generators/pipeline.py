@@ -1,0 +1,177 @@
+"""The generation job: split plan → shard tasks → workers → atomic shards → manifest and dataset card.
+
+Resumable: a shard is written whole (temp file + rename) and skipped on a rerun of the same command, so a
+killed job loses at most the shards in flight. The folder's job file pins the settings; a rerun with other
+settings is refused instead of mixing two datasets.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import pyarrow.parquet as pq
+
+import shopvrb2
+from shopvrb2.errors import OutputDirError
+from shopvrb2.generators.config import SPLITS, GenerateConfig, SceneSettings
+from shopvrb2.io.card import render_card
+from shopvrb2.io.layout import CARD_PATH, DATA_DIR, JOB_PATH, atomic_write_text, shard_path
+from shopvrb2.io.manifest import Manifest, ShardEntry, write_manifest
+from shopvrb2.io.shards import sha256_file, write_shard
+from shopvrb2.parallel import make_executor
+
+
+@dataclass(frozen=True)
+class ShardTask:
+    """One unit of work: scenes ``start``..``stop`` (global indices) of one split, written to ``path``."""
+
+    config: GenerateConfig
+    split: str
+    index: int
+    count: int
+    start: int
+    stop: int
+    path: Path
+
+
+@dataclass(frozen=True)
+class ShardResult:
+    task: ShardTask
+    seconds: float
+    attempts: list[int]
+
+
+@dataclass
+class GenerationSummary:
+    """What a job did: counts per split, scenes made now vs found done, time and re-sampling rate."""
+
+    out: Path
+    counts: dict[str, int]
+    made: int = 0
+    skipped: int = 0
+    seconds: float = 0.0
+    attempts: list[int] = field(default_factory=list)
+
+    @property
+    def scenes_per_second(self) -> float:
+        return self.made / self.seconds if self.seconds > 0 else 0.0
+
+    @property
+    def resampled_fraction(self) -> float:
+        return sum(a > 1 for a in self.attempts) / len(self.attempts) if self.attempts else 0.0
+
+
+def split_counts(total: int, ratios: tuple[float, float, float]) -> dict[str, int]:
+    """Scenes per split by the largest-remainder rule (12000 at 10:1:1 → 10000 / 1000 / 1000)."""
+    exact = [total * r / sum(ratios) for r in ratios]
+    counts = [math.floor(x) for x in exact]
+    for i in sorted(range(3), key=lambda i: exact[i] - counts[i], reverse=True)[: total - sum(counts)]:
+        counts[i] += 1
+    return dict(zip(SPLITS, counts))
+
+
+def plan(config: GenerateConfig, out: Path) -> list[ShardTask]:
+    """Shard tasks in index order: train scenes first, then val, then test."""
+    tasks, start = [], 0
+    for split, n in split_counts(config.scenes, config.split_ratios).items():
+        count = math.ceil(n / config.shard_size)
+        for i in range(count):
+            lo = start + i * config.shard_size
+            hi = min(lo + config.shard_size, start + n)
+            tasks.append(ShardTask(config, split, i, count, lo, hi, shard_path(out, split, i, count)))
+        start += n
+    return tasks
+
+
+def _claim_output(out: Path, config: GenerateConfig) -> None:
+    """Make ``out`` ours: empty or absent, or a folder of this very job (resume); anything else is refused."""
+    job_file = out / JOB_PATH
+    if out.exists() and not out.is_dir():
+        raise OutputDirError(f"--out {out} is a file, not a folder")
+    if job_file.exists():
+        recorded = json.loads(job_file.read_text())
+        if recorded != config.recorded():
+            changed = sorted(k for k in set(recorded) | set(config.recorded()) if recorded.get(k) != config.recorded().get(k))
+            raise OutputDirError(f"{out} holds a dataset generated with other settings ({', '.join(changed)} differ); "
+                                 "rerun with the same settings to resume, or choose another --out")
+        return
+    if out.exists() and any(out.iterdir()):
+        shown = ", ".join(sorted(p.name for p in out.iterdir())[:3])
+        raise OutputDirError(f"--out {out} already holds other files ({shown}); choose an empty or new folder")
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(job_file, json.dumps(config.recorded(), indent=2, sort_keys=True) + "\n")
+
+
+def _shard_done(task: ShardTask) -> bool:
+    if not task.path.exists():
+        return False
+    try:
+        return pq.read_metadata(task.path).num_rows == task.stop - task.start
+    except Exception:  # a torn or foreign file: regenerate it (the rewrite is atomic)
+        return False
+
+
+@lru_cache(maxsize=2)
+def _generator(dataset: str, settings: SceneSettings):
+    from shopvrb2.generators.scenes import SceneGenerator
+
+    return SceneGenerator(dataset, settings)
+
+
+def make_shard(task: ShardTask) -> ShardResult:
+    """Generate and write one shard (runs in a worker; the world and renderer are reused per process)."""
+    t0 = time.perf_counter()
+    generator = _generator(task.config.dataset, task.config.scene)
+    scenes = [generator.make(i, task.config.seed, task.split) for i in range(task.start, task.stop)]
+    write_shard(task.path, scenes)
+    return ShardResult(task, time.perf_counter() - t0, [s.attempts for s in scenes])
+
+
+def generate(config: GenerateConfig, out: Path, *, workers: int = 1, executor: str = "local",
+             on_start: Callable[[int, int], None] | None = None,
+             on_shard: Callable[[ShardResult], None] | None = None) -> GenerationSummary:
+    """Run (or resume) a generation job into ``out``.
+
+    Args:
+        config: what to generate; it fixes the output bytes.
+        out: dataset folder (created; must be empty, absent, or this job's folder).
+        workers: parallel workers (0 = inline); does not change the output.
+        executor: registered executor name.
+        on_start: called with (scenes to make, scenes already done) before work starts.
+        on_shard: called after every finished shard (progress bars).
+    """
+    out = Path(out)
+    _claim_output(out, config)
+    for stale in (out / DATA_DIR).glob(".*.tmp"):
+        stale.unlink()  # a temp file left by a killed worker
+    tasks = plan(config, out)
+    todo = [t for t in tasks if not _shard_done(t)]
+    summary = GenerationSummary(out, split_counts(config.scenes, config.split_ratios))
+    summary.skipped = sum(t.stop - t.start for t in tasks) - sum(t.stop - t.start for t in todo)
+    if on_start:
+        on_start(sum(t.stop - t.start for t in todo), summary.skipped)
+    t0 = time.perf_counter()
+    with make_executor(executor, min(workers, len(todo))) as pool:
+        for result in pool.map_unordered(make_shard, todo):
+            summary.made += result.task.stop - result.task.start
+            summary.attempts += result.attempts
+            if on_shard:
+                on_shard(result)
+    summary.seconds = time.perf_counter() - t0
+    _finish(out, config, tasks)
+    return summary
+
+
+def _finish(out: Path, config: GenerateConfig, tasks: list[ShardTask]) -> None:
+    shards = [ShardEntry(path=t.path.relative_to(out).as_posix(), split=t.split, rows=t.stop - t.start,
+                         first_index=t.start, sha256=sha256_file(t.path)) for t in tasks]
+    manifest = Manifest(shopvrb2_version=shopvrb2.__version__, dataset=config.dataset, seed=config.seed,
+                        settings=config.recorded(), counts=split_counts(config.scenes, config.split_ratios), shards=shards)
+    write_manifest(out, manifest)
+    atomic_write_text(out / CARD_PATH, render_card(manifest))

@@ -1,0 +1,180 @@
+"""Scene generation: sample → place → settle in MuJoCo → check visibility → render → a :class:`Scene` record.
+
+A :class:`SceneGenerator` owns one pooled world and one renderer and is reused for every scene a process
+makes. Scene ``index`` of dataset ``seed`` always draws from ``SeedSequence(seed, spawn_key=(index,))``
+and its re-samples from ``(index, attempt)``, so a scene does not depend on which worker makes it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+from pycocotools import mask as mask_utils
+
+from shopvrb2.generators.config import SceneSettings
+from shopvrb2.generators.sampling import ObjectDraw, place, sample_objects, sample_weights, stiffness_of
+from shopvrb2.catalog import rgba
+from shopvrb2.errors import PlacementError
+from shopvrb2.records import Camera, Directions, EncodedImage, Relationships, RLEMask, Scene, SceneObject
+from shopvrb2.render import SceneRenderer
+from shopvrb2.world.assembly import World, build_world
+from shopvrb2.world.staging import StagedObject, object_pose, settle, stage, world_aabb
+
+MAX_DRIFT_M = 0.01  # an object that slides or tips further than this while settling re-samples the scene
+MAX_TILT_RAD = math.radians(5.0)
+REST_SPEED = 0.005  # m/s: below this every object counts as settled
+
+
+def scene_rng(seed: int, index: int, attempt: int) -> np.random.Generator:
+    """The generator of scene ``index``'s ``attempt``-th sample (independent of workers and order)."""
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index, attempt)))
+
+
+def encode_rle(binary: np.ndarray) -> RLEMask:
+    """COCO RLE of a boolean (H, W) mask."""
+    rle = mask_utils.encode(np.asfortranarray(binary.astype(np.uint8)))
+    return RLEMask(size=(int(rle["size"][0]), int(rle["size"][1])), counts=rle["counts"].decode("ascii"))
+
+
+def encode_png(image: np.ndarray, compression: int) -> bytes:
+    """PNG bytes of an RGB uint8 or a single-channel uint16 image."""
+    if image.ndim == 3:
+        image = image[:, :, ::-1]  # OpenCV wants BGR
+    ok, buf = cv2.imencode(".png", image, [cv2.IMWRITE_PNG_COMPRESSION, compression])
+    assert ok, "PNG encoding failed"
+    return buf.tobytes()
+
+
+class SceneGenerator:
+    """Makes scene records for one dataset and settings; holds the world and renderer of this process."""
+
+    def __init__(self, dataset: str, settings: SceneSettings) -> None:
+        self.dataset, self.settings = dataset, settings
+        self.world: World = build_world(dataset, width=settings.width, height=settings.height, msaa=settings.msaa)
+        self.data = self.world.new_data()
+        self.renderer = SceneRenderer(self.world, settings.width, settings.height)
+        self.camera = self._camera_record()
+
+    def close(self) -> None:
+        self.renderer.close()
+
+    # -- the pipeline -----------------------------------------------------------------------------
+
+    def make(self, index: int, seed: int, split: str) -> Scene:
+        """Generate scene ``index``; raises :class:`PlacementError` after ``max_attempts`` re-samples."""
+        s = self.settings
+        for attempt in range(s.max_attempts):
+            rng = scene_rng(seed, index, attempt)
+            draws = sample_objects(self.world.object_set, self.world, s, rng)
+            draws = sample_weights(draws, s, rng)
+            if draws is None:
+                continue
+            poses = place(draws, self.world, s, rng)
+            if poses is None or not self._settle(draws, poses):
+                continue
+            geoms = self.renderer.geom_ids(self.data)
+            instance = self.renderer.instances_of(geoms)
+            visible = [int(np.count_nonzero(instance == d.slot)) for d in draws]
+            if min(visible) < s.min_pixels:
+                continue
+            return self._record(index, seed, split, attempt + 1, draws, geoms, instance, visible)
+        raise PlacementError(
+            f"scene {index}: no valid placement of {s.min_objects}-{s.max_objects} objects in {s.max_attempts} "
+            "attempts. Fixes: 1. widen --x-range/--y-range; 2. lower --margin or --min-weight-gap; "
+            "3. raise max_attempts"
+        )
+
+    def _settle(self, draws: list[ObjectDraw], poses) -> bool:
+        staged = [
+            StagedObject(d.slot, d.material, d.colour, d.weight_g / 1000.0, (x, y, 0.0005), yaw)
+            for d, (x, y, yaw) in zip(draws, poses)
+        ]
+        stage(self.world, self.data, staged)
+        if not settle(self.world, self.data, self.settings.settle_s, REST_SPEED):
+            return False
+        for d, (x, y, _) in zip(draws, poses):
+            pos, quat = object_pose(self.world, self.data, d.slot)
+            tilt = 2 * math.acos(min(1.0, math.hypot(quat[0], quat[3])))
+            if math.hypot(pos[0] - x, pos[1] - y) > MAX_DRIFT_M or tilt > MAX_TILT_RAD:
+                return False
+        return True
+
+    # -- records ----------------------------------------------------------------------------------
+
+    def _camera_record(self) -> Camera:
+        import mujoco
+
+        model, data = self.world.model, self.data
+        mujoco.mj_forward(model, data)
+        cam = self.world.camera
+        w, h = self.settings.width, self.settings.height
+        fovy = float(model.cam_fovy[cam])
+        f = h / 2 / math.tan(math.radians(fovy) / 2)
+        pos = data.cam_xpos[cam].copy()
+        r_mj = data.cam_xmat[cam].reshape(3, 3)
+        r_cv = r_mj @ np.diag([1.0, -1.0, -1.0])  # OpenCV axes: y down, z forward
+        extrinsic = np.eye(4)
+        extrinsic[:3, :3] = r_cv.T
+        extrinsic[:3, 3] = -r_cv.T @ pos
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, r_mj.flatten())
+        self._world_to_camera = extrinsic
+        return Camera(name="scene", width=w, height=h, fovy_deg=fovy, fx=f, fy=f, cx=w / 2, cy=h / 2,
+                      position=tuple(pos.round(6)), orientation=tuple(quat.round(6)),
+                      world_to_camera=[round(float(v), 6) for v in extrinsic.flatten()])
+
+    def project(self, point: np.ndarray) -> tuple[float, float, float]:
+        """(u, v, depth) of a world point in the scene camera."""
+        c = self.camera
+        p = self._world_to_camera[:3, :3] @ point + self._world_to_camera[:3, 3]
+        return (float(c.fx * p[0] / p[2] + c.cx), float(c.fy * p[1] / p[2] + c.cy), float(p[2]))
+
+    def directions(self) -> Directions:
+        rot = self._world_to_camera[:3, :3].T  # camera-to-world, OpenCV axes
+        right = rot[:, 0] * [1, 1, 0]
+        behind = rot[:, 2] * [1, 1, 0]
+        right, behind = right / np.linalg.norm(right), behind / np.linalg.norm(behind)
+        vec = lambda v: tuple(round(float(x), 5) for x in v)  # noqa: E731
+        return Directions(left=vec(-right), right=vec(right), front=vec(-behind), behind=vec(behind),
+                          above=(0.0, 0.0, 1.0), below=(0.0, 0.0, -1.0))
+
+    def _record(self, index, seed, split, attempts, draws, geoms, instance, visible) -> Scene:
+        s, world, data = self.settings, self.world, self.data
+        rgb, depth = self.renderer.rgb_depth(data)
+        objects = []
+        for i, (d, n_visible) in enumerate(zip(draws, visible)):
+            pos, quat = object_pose(world, data, d.slot)
+            lo, hi = world_aabb(world, data, d.slot)
+            slot = world.slots[d.slot]
+            bbox = slot.vertices.max(axis=0) - slot.vertices.min(axis=0)
+            yaw = math.degrees(2 * math.atan2(quat[3], quat[0])) % 360.0
+            objects.append(SceneObject(
+                index=i, model=d.spec.key, name=d.spec.name, shape=d.spec.shape, size=d.size,
+                scale_factor=d.scale_factor, material=d.material, colour=d.colour, rgba=rgba(d.colour, d.material),
+                weight_g=d.weight_g, stiffness=stiffness_of(d.material), movability=d.spec.movability,
+                stackable=d.spec.flag("stackable"), stack_base=d.spec.flag("stack_base"),
+                pickupable=d.spec.flag("pickupable"), position=_vec(pos), orientation=_vec(quat), yaw_deg=round(yaw, 4),
+                bbox=_vec(bbox), aabb_min=_vec(lo), aabb_max=_vec(hi),
+                pixel_coords=_vec(self.project((lo + hi) / 2)), visible_pixels=n_visible,
+                mask=encode_rle(instance == d.slot),
+            ))
+        positions = [np.asarray(o.position) for o in objects]
+        dirs = self.directions()
+        rel = {name: [[j for j in range(len(objects)) if j != i and (positions[j] - positions[i]) @ getattr(dirs, name) > 0]
+                      for i in range(len(objects))] for name in ("left", "right", "front", "behind")}
+        scene_id = f"{self.dataset}_{split}_{index:06d}"
+        depth_mm = np.clip(np.round(depth * 1000.0), 0, 65535).astype(np.uint16)
+        return Scene(
+            scene_id=scene_id, index=index, dataset=self.dataset, split=split, seed=seed, attempts=attempts,
+            objects=objects, camera=self.camera, directions=dirs, relationships=Relationships(**rel),
+            table_mask=encode_rle(np.isin(geoms, world.table_geoms)),
+            robot_mask=encode_rle(np.isin(geoms, world.robot_geoms)),
+            image=EncodedImage(bytes=encode_png(rgb, s.png_compression), path=f"{scene_id}.png"),
+            depth=EncodedImage(bytes=encode_png(depth_mm, s.png_compression), path=f"{scene_id}_depth.png"),
+        )
+
+
+def _vec(v) -> tuple[float, ...]:
+    return tuple(round(float(x), 6) for x in v)

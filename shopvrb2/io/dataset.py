@@ -1,0 +1,79 @@
+"""Reading a generated dataset: ``shopvrb2.load`` (records or a DataFrame) and a PyTorch ``Dataset``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+from shopvrb2.errors import DatasetFileError, InvalidInputError
+from shopvrb2.io.manifest import read_manifest
+from shopvrb2.io.shards import read_shard, read_table
+from shopvrb2.records import Scene
+
+
+def shard_paths(root: Path | str, split: str) -> list[Path]:
+    """The shard files of ``split`` listed in the manifest, checked to exist."""
+    root = Path(root)
+    manifest = read_manifest(root)
+    if split not in manifest.counts:
+        raise InvalidInputError(f"unknown split {split!r}; {root} has: {', '.join(manifest.counts)}")
+    paths = [root / s.path for s in manifest.shards if s.split == split]
+    for path in paths:
+        if not path.exists():
+            raise DatasetFileError(f"{path}: shard listed in the manifest is missing; rerun the generate command to restore it")
+    return paths
+
+
+def load(root: Path | str, split: str = "train", as_: Literal["records", "pandas"] = "records"):
+    """Load one split of a dataset folder.
+
+    Args:
+        root: the folder written by ``shopvrb2 generate``.
+        split: 'train', 'val' or 'test'.
+        as_: 'records' → ``list[Scene]``; 'pandas' → a DataFrame with one row per scene.
+
+    >>> scenes = shopvrb2.load("shopvrb2-data/shop-vrb2", split="val")        # doctest: +SKIP
+    >>> scenes[0].objects[0].weight_g                                        # doctest: +SKIP
+    """
+    paths = shard_paths(root, split)
+    if as_ == "records":
+        return [scene for path in paths for scene in read_shard(path)]
+    if as_ == "pandas":
+        import pandas as pd
+
+        frames = [read_table(path).to_pandas() for path in paths]
+        return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+    raise InvalidInputError(f"as_ must be 'records' or 'pandas', got {as_!r}")
+
+
+class SceneDataset:
+    """A PyTorch map-style dataset over one split: ``dataset[i]`` → dict of tensors and attributes.
+
+    Each item has ``image`` (3, H, W) uint8, ``depth`` (H, W) float32 metres, ``masks`` (N, H, W) bool,
+    ``weights_g`` (N,) float32 and the :class:`Scene` record under ``scene``. Use ``collate_fn=list`` or a
+    custom collate, as object counts differ between scenes.
+    """
+
+    def __init__(self, root: Path | str, split: str = "train") -> None:
+        self.scenes: list[Scene] = load(root, split)
+
+    def __len__(self) -> int:
+        return len(self.scenes)
+
+    def __getitem__(self, i: int) -> dict:
+        import cv2
+        import numpy as np
+        import torch
+        from pycocotools import mask as mask_utils
+
+        scene = self.scenes[i]
+        rgb = cv2.imdecode(np.frombuffer(scene.image.bytes, np.uint8), cv2.IMREAD_COLOR)[:, :, ::-1]
+        depth = cv2.imdecode(np.frombuffer(scene.depth.bytes, np.uint8), cv2.IMREAD_UNCHANGED)
+        masks = np.stack([mask_utils.decode({"size": list(o.mask.size), "counts": o.mask.counts}) for o in scene.objects])
+        return {
+            "image": torch.from_numpy(np.ascontiguousarray(rgb.transpose(2, 0, 1))),
+            "depth": torch.from_numpy(depth.astype(np.float32) / 1000.0),
+            "masks": torch.from_numpy(masks.astype(bool)),
+            "weights_g": torch.tensor([o.weight_g for o in scene.objects], dtype=torch.float32),
+            "scene": scene,
+        }

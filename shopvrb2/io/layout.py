@@ -1,0 +1,52 @@
+"""The on-disk layout of a shopvrb2 dataset folder, in one place.
+
+::
+
+    DIR/
+      README.md                                  dataset card (YAML ``configs`` for ``datasets.load_dataset``)
+      manifest.json                              version, seed, settings, counts, shard hashes (written last)
+      .shopvrb2-job.json                         the settings of the job that owns the folder (resume check)
+      data/train-00000-of-00100.parquet          Parquet shards, Hugging Face naming
+      data/val-00000-of-00010.parquet
+      data/test-00000-of-00010.parquet
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+FORMAT_VERSION = "1.0"
+CARD_PATH = "README.md"
+MANIFEST_PATH = "manifest.json"
+JOB_PATH = ".shopvrb2-job.json"
+DATA_DIR = "data"
+SHARD_PATTERN = "data/{split}-{index:05d}-of-{count:05d}.parquet"
+SPLIT_GLOB = "data/{split}-*.parquet"
+
+
+def shard_path(root: Path, split: str, index: int, count: int) -> Path:
+    return root / SHARD_PATTERN.format(split=split, index=index, count=count)
+
+
+def atomic_write_bytes(path: Path, payload: bytes) -> None:
+    """Write ``payload`` to ``path`` through a temporary file and a rename: readers never see half a file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(payload)
+            handle.flush()
+            os.fsync(handle.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600 files; give the usual permissions
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    atomic_write_bytes(path, text.encode("utf-8"))

@@ -1,0 +1,48 @@
+"""The dataset manifest (``manifest.json``): what was generated, with which settings, and shard hashes."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+from shopvrb2.errors import DatasetFileError
+from shopvrb2.io.layout import FORMAT_VERSION, MANIFEST_PATH, atomic_write_text
+
+
+class ShardEntry(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    path: str
+    split: str
+    rows: int
+    first_index: int
+    sha256: str
+
+
+class Manifest(BaseModel):
+    """Deterministic description of a dataset folder (no timestamps: same seed → same bytes)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    format_version: str = FORMAT_VERSION
+    shopvrb2_version: str
+    dataset: str
+    seed: int
+    settings: dict
+    counts: dict[str, int]
+    shards: list[ShardEntry]
+
+
+def write_manifest(root: Path, manifest: Manifest) -> None:
+    atomic_write_text(root / MANIFEST_PATH, json.dumps(manifest.model_dump(mode="json"), indent=2, sort_keys=True) + "\n")
+
+
+def read_manifest(root: Path) -> Manifest:
+    """Read ``DIR/manifest.json``; a missing or malformed file is a :class:`DatasetFileError`."""
+    path = Path(root) / MANIFEST_PATH
+    if not path.exists():
+        raise DatasetFileError(f"{root}: no {MANIFEST_PATH}; not a finished shopvrb2 dataset (run 'shopvrb2 generate --out {root}')")
+    try:
+        return Manifest.model_validate(json.loads(path.read_text()))
+    except (json.JSONDecodeError, ValidationError) as exc:
+        raise DatasetFileError(f"{path}: malformed manifest ({str(exc).splitlines()[0]})") from None

@@ -1,0 +1,72 @@
+"""Parquet shards of scene records: write atomically with the schema in the metadata, read back to records."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from shopvrb2.errors import DatasetFileError
+from shopvrb2.io.layout import FORMAT_VERSION, atomic_write_bytes
+from shopvrb2.records import SCHEMA_VERSION, Scene, arrow_schema, hf_features
+
+ROW_GROUP_SIZE = 20  # scenes per row group: a reader can fetch a few scenes without the whole shard
+
+
+def scene_schema() -> pa.Schema:
+    """Arrow schema of a scene shard, carrying the shopvrb2 and Hugging Face metadata."""
+    metadata = {
+        b"shopvrb2": json.dumps({"format_version": FORMAT_VERSION, "schema_version": SCHEMA_VERSION, "record": "Scene"}).encode(),
+        b"huggingface": json.dumps({"info": {"features": hf_features(Scene)}}).encode(),
+    }
+    return arrow_schema(Scene, metadata)
+
+
+def encode_shard(scenes: list[Scene]) -> bytes:
+    """Parquet bytes of ``scenes`` (deterministic: same records → same bytes)."""
+    schema = scene_schema()
+    table = pa.Table.from_pylist([s.model_dump() for s in scenes], schema=schema)
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink, row_group_size=ROW_GROUP_SIZE, compression="zstd", use_dictionary=True,
+                   write_statistics=False)
+    return sink.getvalue().to_pybytes()
+
+
+def write_shard(path: Path, scenes: list[Scene]) -> str:
+    """Write a shard atomically; returns its sha256."""
+    payload = encode_shard(scenes)
+    atomic_write_bytes(path, payload)
+    return hashlib.sha256(payload).hexdigest()
+
+
+def read_table(path: Path, columns: list[str] | None = None) -> pa.Table:
+    """Read a shard as an Arrow table, checking that it is a shopvrb2 shard of a known format version."""
+    try:
+        metadata = pq.read_schema(path).metadata or {}
+        table = pq.read_table(path, columns=columns)
+    except (OSError, pa.ArrowException) as exc:
+        raise DatasetFileError(f"{path}: not a readable Parquet shard ({exc}); delete it and rerun the same generate command") from None
+    info = metadata.get(b"shopvrb2")
+    if info is None:
+        raise DatasetFileError(f"{path}: Parquet file without shopvrb2 metadata; it was not written by shopvrb2")
+    version = json.loads(info)["format_version"]
+    if version.split(".")[0] != FORMAT_VERSION.split(".")[0]:
+        raise DatasetFileError(f"{path}: format version {version} is not readable by this shopvrb2 (format {FORMAT_VERSION}); "
+                               "regenerate the dataset or install the matching shopvrb2")
+    return table
+
+
+def read_shard(path: Path) -> list[Scene]:
+    """Read a shard back into :class:`Scene` records."""
+    return [Scene.model_validate(row) for row in read_table(path).to_pylist()]
+
+
+def sha256_file(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()

@@ -1,0 +1,223 @@
+"""The typed records that cross module boundaries, and the one place their Parquet schema is derived.
+
+Each record is a frozen pydantic model. :func:`arrow_schema` turns a record class into a pyarrow schema and
+:func:`hf_features` into the Hugging Face ``datasets`` feature dictionary that travels in the Parquet
+metadata, so the file format, the Python API and the docs cannot drift apart. Rows are
+``record.model_dump()`` and records are ``Record.model_validate(row)``.
+
+Units: metres, kilograms and newtons inside; weights in grams (as in SHOP-VRB2). Quaternions are wxyz.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, get_args, get_origin
+
+import pyarrow as pa
+from pydantic import BaseModel, ConfigDict, Field
+
+SCHEMA_VERSION = "1.0"
+
+Vec3 = tuple[float, float, float]
+Quat = tuple[float, float, float, float]
+
+
+class Record(BaseModel):
+    """Base class: immutable, strict about unknown fields."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class ImageMarker:
+    """Annotation marking an :class:`EncodedImage` field as a Hugging Face ``Image`` feature."""
+
+
+class RLEMask(Record):
+    """A binary mask in COCO run-length encoding (``counts`` as the compressed string, ``size`` = [H, W])."""
+
+    size: tuple[int, int]
+    counts: str
+
+
+class EncodedImage(Record):
+    """An encoded image in the Hugging Face layout ``struct{bytes, path}`` (PNG bytes; path = file name)."""
+
+    bytes: bytes
+    path: str
+
+
+Image = Annotated[EncodedImage, ImageMarker()]
+
+
+class SceneObject(Record):
+    """One object on the table: catalog identity, sampled attributes, ground-truth physics and its pose."""
+
+    index: int = Field(description="position in the scene's object list; programs and masks refer to it")
+    model: str = Field(description="catalog key, e.g. 'mug1'")
+    name: str = Field(description="category noun used in language, e.g. 'mug'")
+    shape: str
+    size: str = Field(description="'large', 'medium-sized' or 'small'")
+    scale_factor: float = Field(description="SHOP-VRB2 size scale: 0.6 for the bigger size, 0.45 for the smaller")
+    material: str
+    colour: str
+    rgba: tuple[float, float, float, float]
+    weight_g: float = Field(description="ground-truth weight in grams (hidden from agents)")
+    stiffness: float = Field(description="ground-truth contact stiffness in N/m (hidden from agents)")
+    movability: str
+    stackable: bool
+    stack_base: bool
+    pickupable: bool
+    position: Vec3 = Field(description="object origin (bottom centre) in the world frame, metres")
+    orientation: Quat = Field(description="wxyz quaternion, world frame")
+    yaw_deg: float
+    bbox: Vec3 = Field(description="extent along the object's own x, y, z axes, metres")
+    aabb_min: Vec3 = Field(description="world-frame axis-aligned bounding box, lower corner")
+    aabb_max: Vec3
+    pixel_coords: Vec3 = Field(description="(u, v, depth) of the bounding-box centre in the scene camera")
+    visible_pixels: int
+    mask: RLEMask
+
+
+class Camera(Record):
+    """A pinhole camera. MuJoCo convention: the camera looks along its -z axis with +y up."""
+
+    name: str
+    width: int
+    height: int
+    fovy_deg: float
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    position: Vec3
+    orientation: Quat = Field(description="camera-to-world rotation, wxyz")
+    world_to_camera: list[float] = Field(description="4x4 row-major extrinsic matrix (OpenCV axes: x right, y down, z forward)")
+
+
+class Directions(Record):
+    """Unit vectors of the scene directions as seen from the camera (SHOP-VRB2 ``directions``)."""
+
+    left: Vec3
+    right: Vec3
+    front: Vec3
+    behind: Vec3
+    above: Vec3
+    below: Vec3
+
+
+class Relationships(Record):
+    """``left[i]`` lists the indices j with object j to the left of object i (likewise for the others)."""
+
+    left: list[list[int]]
+    right: list[list[int]]
+    front: list[list[int]]
+    behind: list[list[int]]
+
+
+class Scene(Record):
+    """One generated scene: the settled initial state, its camera and its rendered observation."""
+
+    scene_id: str
+    index: int
+    dataset: str
+    split: str
+    seed: int
+    attempts: int = Field(description="placement attempts needed (1 = first sample accepted)")
+    objects: list[SceneObject]
+    camera: Camera
+    directions: Directions
+    relationships: Relationships
+    table_mask: RLEMask
+    robot_mask: RLEMask
+    image: Image
+    depth: Image = Field(description="16-bit PNG, depth along the optical axis in millimetres (0 = no hit)")
+
+
+# ----------------------------------------------------------------------------------------------------
+# Schema derivation: record class → pyarrow schema and Hugging Face features.
+
+_ARROW_SCALARS: dict[type, pa.DataType] = {
+    int: pa.int64(),
+    float: pa.float64(),
+    str: pa.string(),
+    bool: pa.bool_(),
+    bytes: pa.binary(),
+}
+_HF_DTYPES = {int: "int64", float: "float64", str: "string", bool: "bool", bytes: "binary"}
+
+
+def _strip(annotation):
+    """Return (base type, is_image) for an annotation, unwrapping ``Annotated``."""
+    is_image = False
+    if get_origin(annotation) is Annotated:
+        base, *meta = get_args(annotation)
+        is_image = any(isinstance(m, ImageMarker) for m in meta)
+        annotation = base
+    return annotation, is_image
+
+
+def _element(annotation):
+    """The element annotation of a list or homogeneous tuple annotation, else None."""
+    origin = get_origin(annotation)
+    if origin in (list, tuple):
+        args = [a for a in get_args(annotation) if a is not Ellipsis]
+        return args[0]
+    return None
+
+
+def _arrow_type(annotation) -> pa.DataType:
+    annotation, _ = _strip(annotation)
+    element = _element(annotation)
+    if element is not None:
+        return pa.list_(_arrow_type(element))
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return pa.struct([pa.field(n, _arrow_type(f.annotation)) for n, f in annotation.model_fields.items()])
+    if get_origin(annotation) is Literal:
+        return pa.string()
+    return _ARROW_SCALARS[annotation]
+
+
+def arrow_schema(record: type[Record], metadata: dict[bytes, bytes] | None = None) -> pa.Schema:
+    """The pyarrow schema of a record class (one column per field, nested records as structs)."""
+    # nullable, as datasets expects: it keeps the metadata features only where the Arrow fields match exactly
+    fields = [pa.field(n, _arrow_type(f.annotation)) for n, f in record.model_fields.items()]
+    return pa.schema(fields, metadata=metadata)
+
+
+def _hf_feature(annotation):
+    annotation, is_image = _strip(annotation)
+    if is_image:
+        return {"_type": "Image"}
+    element = _element(annotation)
+    if element is not None:
+        return [_hf_feature(element)]  # the list form every ``datasets`` version reads
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return {n: _hf_feature(f.annotation) for n, f in annotation.model_fields.items()}
+    if get_origin(annotation) is Literal:
+        return {"dtype": "string", "_type": "Value"}
+    return {"dtype": _HF_DTYPES[annotation], "_type": "Value"}
+
+
+def hf_features(record: type[Record]) -> dict:
+    """The Hugging Face ``datasets`` features dictionary of a record class (images as ``Image``)."""
+    # pydantic moves ``Annotated`` metadata of a field into ``FieldInfo.metadata``
+    return {n: {"_type": "Image"} if any(isinstance(m, ImageMarker) for m in f.metadata) else _hf_feature(f.annotation)
+            for n, f in record.model_fields.items()}
+
+
+def field_table(record: type[Record], prefix: str = "") -> list[tuple[str, str, str]]:
+    """(column path, arrow type, description) rows for the docs, nested records flattened with dots."""
+    rows = []
+    for name, info in record.model_fields.items():
+        annotation, _ = _strip(info.annotation)
+        element = _element(annotation)
+        inner = element if element is not None else annotation
+        inner, _ = _strip(inner)
+        path = f"{prefix}{name}" + ("[]" if element is not None else "")
+        rows.append((path, str(_arrow_type(info.annotation)) if not _is_record(inner) else "struct", info.description or ""))
+        if _is_record(inner) and inner is not EncodedImage:
+            rows.extend(field_table(inner, prefix=path + "."))
+    return rows
+
+
+def _is_record(annotation) -> bool:
+    return isinstance(annotation, type) and issubclass(annotation, BaseModel)

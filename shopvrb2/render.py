@@ -1,0 +1,109 @@
+"""MuJoCo offscreen rendering of keyframes: RGB and metric depth in one pass, instance ids in a second.
+
+One :class:`SceneRenderer` owns a GL context and a ``MjrContext`` (uploading the Panda meshes costs about
+0.5 s), so it is built once per process and reused for every scene of the pooled world. Headless machines
+use EGL (set up at ``import shopvrb2``); OSMesa works too with ``MUJOCO_GL=osmesa``.
+"""
+
+from __future__ import annotations
+
+import os
+
+import mujoco
+import numpy as np
+
+from shopvrb2.errors import RenderError
+from shopvrb2.world.assembly import VISUAL_GROUP, World
+
+NEAR_M, FAR_M = 0.05, 10.0
+
+
+class SceneRenderer:
+    """Renders a world's scene camera. Use as a context manager, or call :meth:`close`.
+
+    >>> with SceneRenderer(world, 640, 480) as renderer:          # doctest: +SKIP
+    ...     rgb, depth = renderer.rgb_depth(data)
+    """
+
+    def __init__(self, world: World, width: int = 640, height: int = 480, shadows: bool = True) -> None:
+        model = world.model
+        if width > model.vis.global_.offwidth or height > model.vis.global_.offheight:
+            raise RenderError(
+                f"image {width}x{height} is larger than the offscreen buffer "
+                f"{model.vis.global_.offwidth}x{model.vis.global_.offheight}; build the world with "
+                f"width={width}, height={height}"
+            )
+        self.world, self.width, self.height = world, width, height
+        try:
+            self._gl = mujoco.GLContext(width, height)
+            self._gl.make_current()
+        except Exception as exc:  # mujoco raises plain errors for a missing GL platform
+            backend = os.environ.get("MUJOCO_GL", "<unset>")
+            raise RenderError(
+                f"cannot create an offscreen GL context with MUJOCO_GL={backend} ({exc}); on Debian/Ubuntu run "
+                "'apt-get install -y libegl1 libegl-mesa0 libgl1-mesa-dri' (EGL) or 'libosmesa6' and set MUJOCO_GL=osmesa"
+            ) from None
+        extent = model.stat.extent
+        model.vis.map.znear, model.vis.map.zfar = NEAR_M / extent, FAR_M / extent
+        self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_50)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
+        self._scene = mujoco.MjvScene(model, maxgeom=4000)
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = shadows
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+        self._option = mujoco.MjvOption()
+        self._option.geomgroup[:] = 0
+        self._option.geomgroup[VISUAL_GROUP] = 1
+        self._option.sitegroup[:] = 0
+        self._camera = mujoco.MjvCamera()
+        self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        self._camera.fixedcamid = world.camera
+        self._viewport = mujoco.MjrRect(0, 0, width, height)
+        self._rgb = np.empty((height, width, 3), dtype=np.uint8)
+        self._depth = np.empty((height, width), dtype=np.float32)
+
+    def __enter__(self) -> SceneRenderer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Free the GL resources (avoids EGL errors at interpreter exit)."""
+        if getattr(self, "_gl", None) is not None:
+            self._context.free()
+            self._gl.free()
+            self._gl = None
+
+    def _draw(self, data: mujoco.MjData, segment: bool) -> None:
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = segment
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = segment
+        mujoco.mjv_updateScene(self.world.model, data, self._option, None, self._camera,
+                               mujoco.mjtCatBit.mjCAT_ALL, self._scene)
+        mujoco.mjr_render(self._viewport, self._scene, self._context)
+
+    def rgb_depth(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """RGB (H, W, 3) uint8 and depth along the optical axis in metres (H, W) float32, 0 where nothing is hit."""
+        self._draw(data, segment=False)
+        mujoco.mjr_readPixels(self._rgb, self._depth, self._viewport, self._context)
+        near, far = NEAR_M, FAR_M
+        depth = near / (1.0 - self._depth * (1.0 - near / far))
+        depth[self._depth >= 1.0] = 0.0
+        return self._rgb[::-1].copy(), depth[::-1].copy()
+
+    def geom_ids(self, data: mujoco.MjData) -> np.ndarray:
+        """Per-pixel id (H, W) int32 of the visible geom, -1 for background and non-geom elements."""
+        self._draw(data, segment=True)
+        mujoco.mjr_readPixels(self._rgb, None, self._viewport, self._context)
+        rgb = self._rgb[::-1].astype(np.int32)
+        segid = rgb[..., 0] + (rgb[..., 1] << 8) + (rgb[..., 2] << 16)  # segid + 1; 0 = background
+        lookup = np.full(self._scene.ngeom + 1, -1, dtype=np.int32)
+        for i in range(self._scene.ngeom):
+            geom = self._scene.geoms[i]
+            if geom.segid >= 0 and geom.objtype == mujoco.mjtObj.mjOBJ_GEOM:
+                lookup[geom.segid + 1] = geom.objid
+        segid[segid > self._scene.ngeom] = 0
+        return lookup[segid]
+
+    def instances_of(self, geoms: np.ndarray) -> np.ndarray:
+        """Map a :meth:`geom_ids` image to pooled slot indices (H, W) int32; -1 where no catalog object is."""
+        return np.where(geoms >= 0, self.world.geom_instance[np.maximum(geoms, 0)], -1)

@@ -1,0 +1,235 @@
+"""World assembly: robosuite's Panda, gripper and table arena plus a pool of every catalog object, compiled once.
+
+This is the only module that edits MJCF. A :class:`World` holds one compiled ``mujoco.MjModel`` in which every
+(object, size) variant of an object set exists ``copies`` times as a free body. A scene *stages* the
+bodies it needs (:mod:`shopvrb2.world.staging`) and parks the rest out of sight without contacts, so one
+model and one render context serve every scene, demonstration and evaluation episode in a process.
+
+Frames: the world origin is the robot base, the table top is z = 0, the camera looks from +x towards the
+robot, so "left" is y < 0 and "right" is y > 0 in the image.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import mujoco
+import numpy as np
+
+from shopvrb2.catalog import COLOURS, MATERIALS, ObjectSet, get_object_set
+from shopvrb2.catalog.shapes import ShapeModel
+
+TABLE_HEIGHT = 0.8  # robosuite's table top height, removed by shifting the whole arena down
+TABLE_SIZE = (0.9, 1.0, 0.05)  # x, y, thickness; the robot stands on the table, as the real Panda does
+TABLE_CENTER_X = 0.35
+VISUAL_GROUP, COLLISION_GROUP, HIDDEN_GROUP = 1, 0, 5  # robosuite counts only group 0 for inertia
+DEFAULT_COPIES = 2
+#: Arm joint angles at rest: the gripper points down 0.43 m above the table at x = 0.37 (MuBlE: link7 ≈ 0.44 m up).
+HOME_ARM = (0.0, -0.6, 0.0, -2.4, 0.0, 1.8, 0.785)
+
+
+@dataclass(frozen=True)
+class CameraPose:
+    """The scene camera: position and look-at point in the world frame, vertical field of view."""
+
+    position: tuple[float, float, float] = (1.30, 0.0, 0.62)
+    target: tuple[float, float, float] = (0.45, 0.0, 0.0)
+    fovy_deg: float = 45.0
+
+
+@dataclass
+class Slot:
+    """One pooled rigid body: a copy of one (object, size) variant and the model indices that drive it."""
+
+    key: str
+    size: str
+    body: int
+    qpos: int  # address of the free joint's 7 qpos
+    qvel: int
+    visual_geoms: np.ndarray
+    tinted: np.ndarray  # bool per visual geom: wears the object's sampled appearance
+    collision_geoms: np.ndarray
+    base_mass: float
+    base_inertia: np.ndarray
+    vertices: np.ndarray  # local visual vertices, for world bounding boxes
+    park: np.ndarray  # parking position (out of view, no contacts)
+
+
+@dataclass
+class World:
+    """A compiled world and the index tables that the stager, the renderer and the sim use."""
+
+    object_set: ObjectSet
+    model: mujoco.MjModel
+    slots: list[Slot]
+    slots_by_variant: dict[tuple[str, str], list[int]]
+    materials: dict[tuple[str, str], int]
+    camera: int
+    camera_pose: CameraPose
+    robot_geoms: np.ndarray
+    table_geoms: np.ndarray
+    arm_qpos: np.ndarray
+    arm_dofs: np.ndarray
+    arm_actuators: np.ndarray
+    gripper_qpos: np.ndarray
+    gripper_actuators: np.ndarray
+    home_arm: np.ndarray
+    gripper_open: np.ndarray
+    geom_instance: np.ndarray = field(repr=False)  # geom id → slot index, -1 table/robot/other
+    active: list[int] = field(default_factory=list)  # slots staged by the last scene
+
+    def new_data(self) -> mujoco.MjData:
+        return mujoco.MjData(self.model)
+
+
+def _look_at_quat(position, target) -> tuple[float, float, float, float]:
+    """wxyz quaternion of a MuJoCo camera (looking along -z, +y up) at ``position`` facing ``target``."""
+    forward = np.asarray(target, float) - np.asarray(position, float)
+    forward /= np.linalg.norm(forward)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    rot = np.stack([right, up, -forward], axis=1)  # columns: camera x, y, z in world
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, rot.flatten())
+    return tuple(float(q) for q in quat)
+
+
+def _robosuite_spec() -> mujoco.MjSpec:
+    from robosuite.models.arenas import TableArena
+    from robosuite.models.grippers import PandaGripper
+    from robosuite.models.robots import Panda
+    from robosuite.models.tasks import ManipulationTask
+
+    robot = Panda()
+    robot.add_gripper(PandaGripper())
+    robot.set_base_xpos((0.0, 0.0, TABLE_HEIGHT))
+    arena = TableArena(table_full_size=TABLE_SIZE, table_offset=(TABLE_CENTER_X, 0.0, TABLE_HEIGHT))
+    xml = ManipulationTask(mujoco_arena=arena, mujoco_robots=[robot], mujoco_objects=[]).get_xml()
+    spec = mujoco.MjSpec.from_string(xml)
+    root = spec.worldbody
+    for element in [*root.bodies, *root.geoms, *root.lights, *root.cameras, *root.sites]:
+        element.pos = [element.pos[0], element.pos[1], element.pos[2] - TABLE_HEIGHT]
+    return spec
+
+
+def _add_materials(spec: mujoco.MjSpec) -> None:
+    for material in MATERIALS.values():
+        for colour, (r, g, b) in COLOURS.items():
+            spec.add_material(
+                name=f"mat_{material.name}_{colour}",
+                rgba=[r / 255, g / 255, b / 255, material.alpha],
+                specular=material.specular,
+                shininess=material.shininess,
+                reflectance=material.reflectance,
+            )
+
+
+def _add_variant_body(spec: mujoco.MjSpec, name: str, shape: ShapeModel, friction: float, park) -> None:
+    body = spec.worldbody.add_body(name=name, pos=list(park), gravcomp=1.0)
+    body.add_freejoint(name=f"{name}_joint")
+    for i, part in enumerate(shape.visual):
+        mesh_name = f"{name}_vis{i}"
+        spec.add_mesh(name=mesh_name, uservert=part.vertices.flatten().tolist(), userface=part.faces.flatten().tolist())
+        material = f"mat_{part.tint.material}_{part.tint.colour}" if part.tint else "mat_plastic_white"
+        body.add_geom(name=f"{name}_visual{i}_{'tint' if part.tint else 'body'}", type=mujoco.mjtGeom.mjGEOM_MESH,
+                      meshname=mesh_name, material=material, group=HIDDEN_GROUP, contype=0, conaffinity=0, density=0)
+    meshes: set[str] = set()
+    for i, part in enumerate(shape.collision):
+        geom = body.add_geom(name=f"{name}_col{i}", group=COLLISION_GROUP, pos=list(part.pos), quat=list(part.quat),
+                             contype=0, conaffinity=0, condim=4, friction=[friction, 0.005, 0.0001], density=1000)
+        if part.kind == "mesh":
+            mesh_name = f"{name}_{part.mesh_key}"
+            if mesh_name not in meshes:
+                spec.add_mesh(name=mesh_name, uservert=part.vertices.flatten().tolist())
+                meshes.add(mesh_name)
+            geom.type, geom.meshname = mujoco.mjtGeom.mjGEOM_MESH, mesh_name
+        else:
+            geom.type = mujoco.mjtGeom.mjGEOM_BOX if part.kind == "box" else mujoco.mjtGeom.mjGEOM_CYLINDER
+            geom.size = list(part.size) + [0.0] * (3 - len(part.size))
+
+
+def _geoms_of_body(model: mujoco.MjModel, body: int) -> np.ndarray:
+    return np.flatnonzero(model.geom_bodyid == body)
+
+
+@lru_cache(maxsize=4)
+def build_world(dataset: str = "shop-vrb2", copies: int = DEFAULT_COPIES, width: int = 640, height: int = 480,
+                msaa: int = 0, camera_pose: CameraPose = CameraPose()) -> World:
+    """Build (once per process and settings) the world for an object set.
+
+    Args:
+        dataset: registered object set name.
+        copies: bodies per (object, size) variant, the most copies of one variant a scene may hold.
+        width, height: the largest image the renderer will be asked for (sets the offscreen buffer).
+        msaa: offscreen multisampling (0 is about 2x faster on a software rasteriser).
+        camera_pose: the scene camera.
+    """
+    object_set = get_object_set(dataset)
+    spec = _robosuite_spec()
+    spec.visual.global_.offwidth = max(width, 640)
+    spec.visual.global_.offheight = max(height, 480)
+    spec.visual.quality.offsamples = msaa
+    spec.visual.map.znear = 0.01
+    spec.visual.map.zfar = 20.0
+    _add_materials(spec)
+    spec.worldbody.add_camera(name="scene", pos=list(camera_pose.position),
+                              quat=list(_look_at_quat(camera_pose.position, camera_pose.target)),
+                              fovy=camera_pose.fovy_deg)
+    spec.worldbody.add_light(name="key", pos=[1.6, -1.2, 2.2], dir=[-0.55, 0.45, -0.7], diffuse=[0.45] * 3,
+                             specular=[0.3] * 3, castshadow=False)
+    names, parks = [], []
+    for spec_obj, size in object_set.variants():
+        shape = object_set.shape_of(spec_obj, size)
+        for c in range(copies):
+            i = len(names)
+            park = np.array([-4.0 - 0.6 * (i % 12), -4.0 - 0.6 * (i // 12), 3.0])
+            name = f"pool{i:03d}_{spec_obj.key}_{size.replace('-', '_')}"
+            _add_variant_body(spec, name, shape, MATERIALS[spec_obj.material].friction, park)
+            names.append((spec_obj, size, shape, name))
+            parks.append(park)
+    model = spec.compile()
+    return _index_world(object_set, model, names, parks, camera_pose)
+
+
+def _index_world(object_set, model, names, parks, camera_pose) -> World:
+    slots, by_variant = [], {}
+    geom_instance = np.full(model.ngeom, -1, dtype=np.int32)
+    for i, ((spec_obj, size, shape, name), park) in enumerate(zip(names, parks)):
+        body = model.body(name).id
+        joint = model.body_jntadr[body]
+        geoms = _geoms_of_body(model, body)
+        visual = np.array([g for g in geoms if model.geom_group[g] == HIDDEN_GROUP])
+        collision = np.array([g for g in geoms if model.geom_group[g] == COLLISION_GROUP])
+        tinted = np.array([model.geom(g).name.endswith("_body") for g in visual])
+        vertices = np.vstack([p.vertices for p in shape.visual])
+        slots.append(Slot(spec_obj.key, size, body, int(model.jnt_qposadr[joint]), int(model.jnt_dofadr[joint]),
+                          visual, tinted, collision, float(model.body_mass[body]), model.body_inertia[body].copy(),
+                          vertices, park))
+        by_variant.setdefault((spec_obj.key, size), []).append(i)
+        geom_instance[geoms] = i
+    robot_bodies = [b for b in range(model.nbody) if model.body(b).name.startswith(("robot0_", "gripper0_"))]
+    robot_geoms = np.flatnonzero(np.isin(model.geom_bodyid, robot_bodies))
+    table = model.body("table").id
+    table_geoms = _geoms_of_body(model, table)
+    arm_joints = [model.joint(f"robot0_joint{k}").id for k in range(1, 8)]
+    finger_joints = [model.joint(n).id for n in ("gripper0_finger_joint1", "gripper0_finger_joint2")]
+    materials = {(m, c): model.material(f"mat_{m}_{c}").id for m in MATERIALS for c in COLOURS}
+    # finger 1 opens towards its upper limit, finger 2 towards its lower one
+    gripper_open = np.array([model.jnt_range[finger_joints[0]][1], model.jnt_range[finger_joints[1]][0]])
+    return World(
+        object_set=object_set, model=model, slots=slots, slots_by_variant=by_variant, materials=materials,
+        camera=model.camera("scene").id, camera_pose=camera_pose, robot_geoms=robot_geoms, table_geoms=table_geoms,
+        arm_qpos=model.jnt_qposadr[arm_joints], arm_dofs=model.jnt_dofadr[arm_joints],
+        arm_actuators=np.array([model.actuator(f"robot0_torq_j{k}").id for k in range(1, 8)]),
+        gripper_qpos=model.jnt_qposadr[finger_joints],
+        gripper_actuators=np.array([model.actuator(f"gripper0_gripper_finger_joint{k}").id for k in (1, 2)]),
+        home_arm=np.array(HOME_ARM), gripper_open=gripper_open, geom_instance=geom_instance,
+    )
+
+
+def yaw_quat(yaw: float) -> np.ndarray:
+    """wxyz quaternion of a rotation by ``yaw`` radians about +z."""
+    return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])

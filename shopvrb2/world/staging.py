@@ -1,0 +1,106 @@
+"""Stage a scene's objects into a pooled :class:`~shopvrb2.world.assembly.World` and read their state back.
+
+Staging changes only runtime model fields (contact filters, geom groups, materials, mass) and the state in
+``MjData``; it never recompiles. Parked bodies float out of view with gravity compensation and no contacts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from shopvrb2.catalog import MATERIALS
+from shopvrb2.world.assembly import HIDDEN_GROUP, VISUAL_GROUP, World, yaw_quat
+
+
+@dataclass(frozen=True)
+class StagedObject:
+    """What a scene asks of one pooled body: its appearance, its mass and its initial pose."""
+
+    slot: int
+    material: str
+    colour: str
+    mass: float  # kg
+    position: tuple[float, float, float]
+    yaw: float  # radians about +z
+
+
+def _set_active(world: World, slot_index: int, active: bool) -> None:
+    model, slot = world.model, world.slots[slot_index]
+    model.body_gravcomp[slot.body] = 0.0 if active else 1.0
+    model.geom_contype[slot.collision_geoms] = 1 if active else 0
+    model.geom_conaffinity[slot.collision_geoms] = 1 if active else 0
+    # MuJoCo's broad phase filters on the per-body union of the geoms' bits as well
+    model.body_contype[slot.body] = model.body_conaffinity[slot.body] = 1 if active else 0
+    model.geom_group[slot.visual_geoms] = VISUAL_GROUP if active else HIDDEN_GROUP
+
+
+def stage(world: World, data: mujoco.MjData, objects: list[StagedObject]) -> None:
+    """Reset ``data`` to a clean state with ``objects`` placed, the rest parked and the robot at home."""
+    model = world.model
+    wanted = [o.slot for o in objects]
+    for slot_index in set(world.active) - set(wanted):
+        _set_active(world, slot_index, False)
+    mujoco.mj_resetData(model, data)
+    for slot in world.slots:
+        data.qpos[slot.qpos : slot.qpos + 3] = slot.park
+    for obj in objects:
+        slot = world.slots[obj.slot]
+        _set_active(world, obj.slot, True)
+        material = world.materials[(obj.material, obj.colour)]
+        model.geom_matid[slot.visual_geoms[slot.tinted]] = material
+        model.geom_friction[slot.collision_geoms, 0] = MATERIALS[obj.material].friction
+        model.body_mass[slot.body] = obj.mass
+        model.body_subtreemass[slot.body] = obj.mass
+        model.body_inertia[slot.body] = slot.base_inertia * (obj.mass / slot.base_mass)
+        data.qpos[slot.qpos : slot.qpos + 3] = obj.position
+        data.qpos[slot.qpos + 3 : slot.qpos + 7] = yaw_quat(obj.yaw)
+    world.active = wanted
+    data.qpos[world.arm_qpos] = world.home_arm
+    data.qpos[world.gripper_qpos] = world.gripper_open
+    data.ctrl[world.gripper_actuators] = world.gripper_open
+    mujoco.mj_forward(model, data)
+    hold_robot(world, data)
+
+
+def hold_robot(world: World, data: mujoco.MjData) -> None:
+    """Hold the arm still where it is by commanding its gravity and Coriolis torques (qvel is zero at rest)."""
+    data.ctrl[world.arm_actuators] = data.qfrc_bias[world.arm_dofs]
+
+
+def settle(world: World, data: mujoco.MjData, max_seconds: float, rest_speed: float = 0.005,
+           check_every: int = 25) -> bool:
+    """Step until every staged object moves slower than ``rest_speed`` (m/s, checked every ``check_every``
+    steps after the first check) or ``max_seconds`` pass; the arm holds its pose. Returns whether all rest."""
+    budget = max(1, round(max_seconds / world.model.opt.timestep))
+    steps = 0
+    while steps < budget:
+        n = min(2 * check_every if steps == 0 else check_every, budget - steps)
+        mujoco.mj_step(world.model, data, nstep=n)
+        steps += n
+        if all(object_speed(world, data, s) < rest_speed for s in world.active):
+            return True
+    return False
+
+
+def object_pose(world: World, data: mujoco.MjData, slot_index: int) -> tuple[np.ndarray, np.ndarray]:
+    """(position, wxyz quaternion) of a pooled body's origin."""
+    slot = world.slots[slot_index]
+    return data.qpos[slot.qpos : slot.qpos + 3].copy(), data.qpos[slot.qpos + 3 : slot.qpos + 7].copy()
+
+
+def object_speed(world: World, data: mujoco.MjData, slot_index: int) -> float:
+    """Linear speed (m/s) of a pooled body."""
+    slot = world.slots[slot_index]
+    return float(np.linalg.norm(data.qvel[slot.qvel : slot.qvel + 3]))
+
+
+def world_aabb(world: World, data: mujoco.MjData, slot_index: int) -> tuple[np.ndarray, np.ndarray]:
+    """World-frame axis-aligned bounding box of a pooled body's visual geometry."""
+    slot = world.slots[slot_index]
+    rot = data.xmat[slot.body].reshape(3, 3)
+    # the body frame origin is the object origin (free joint at the body frame)
+    points = slot.vertices @ rot.T + data.xpos[slot.body]
+    return points.min(axis=0), points.max(axis=0)
