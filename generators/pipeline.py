@@ -16,10 +16,10 @@ from functools import lru_cache
 from pathlib import Path
 
 import pyarrow.parquet as pq
+from shopvrb2.generators.config import SPLITS, GenerateConfig, SceneSettings
 
 import shopvrb2
 from shopvrb2.errors import OutputDirError
-from shopvrb2.generators.config import SPLITS, GenerateConfig, SceneSettings
 from shopvrb2.io.card import render_card
 from shopvrb2.io.layout import CARD_PATH, DATA_DIR, JOB_PATH, atomic_write_text, shard_path
 from shopvrb2.io.manifest import Manifest, ShardEntry, write_manifest
@@ -73,7 +73,7 @@ def split_counts(total: int, ratios: tuple[float, float, float]) -> dict[str, in
     counts = [math.floor(x) for x in exact]
     for i in sorted(range(3), key=lambda i: exact[i] - counts[i], reverse=True)[: total - sum(counts)]:
         counts[i] += 1
-    return dict(zip(SPLITS, counts))
+    return dict(zip(SPLITS, counts, strict=True))
 
 
 def plan(config: GenerateConfig, out: Path) -> list[ShardTask]:

@@ -9,8 +9,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
 from shopvrb2.generators.config import SceneSettings
+
 from shopvrb2.catalog import MATERIALS, PALETTE, PALETTE_COLOUR, ObjectSet, ObjectSpec
 from shopvrb2.world.assembly import TABLE_CENTER_X, TABLE_SIZE, World
 
@@ -72,7 +72,7 @@ def sample_weights(draws: list[ObjectDraw], settings: SceneSettings, rng: np.ran
                 break
         else:
             return None
-    return [ObjectDraw(d.spec, d.slot, d.size, d.scale_factor, d.material, d.colour, w) for d, w in zip(draws, weights)]
+    return [ObjectDraw(d.spec, d.slot, d.size, d.scale_factor, d.material, d.colour, w) for d, w in zip(draws, weights, strict=True)]
 
 
 def footprint(local_min: np.ndarray, local_max: np.ndarray, x: float, y: float, yaw: float, grow: float) -> np.ndarray:

@@ -12,9 +12,9 @@ import math
 import cv2
 import numpy as np
 from pycocotools import mask as mask_utils
-
 from shopvrb2.generators.config import SceneSettings
 from shopvrb2.generators.sampling import ObjectDraw, place, sample_objects, sample_weights, stiffness_of
+
 from shopvrb2.catalog import rgba
 from shopvrb2.errors import PlacementError
 from shopvrb2.records import Camera, Directions, EncodedImage, Relationships, RLEMask, Scene, SceneObject
@@ -89,12 +89,12 @@ class SceneGenerator:
     def _settle(self, draws: list[ObjectDraw], poses) -> bool:
         staged = [
             StagedObject(d.slot, d.material, d.colour, d.weight_g / 1000.0, (x, y, 0.0005), yaw)
-            for d, (x, y, yaw) in zip(draws, poses)
+            for d, (x, y, yaw) in zip(draws, poses, strict=True)
         ]
         stage(self.world, self.data, staged)
         if not settle(self.world, self.data, self.settings.settle_s, REST_SPEED):
             return False
-        for d, (x, y, _) in zip(draws, poses):
+        for d, (x, y, _) in zip(draws, poses, strict=True):
             pos, quat = object_pose(self.world, self.data, d.slot)
             tilt = 2 * math.acos(min(1.0, math.hypot(quat[0], quat[3])))
             if math.hypot(pos[0] - x, pos[1] - y) > MAX_DRIFT_M or tilt > MAX_TILT_RAD:
@@ -144,7 +144,7 @@ class SceneGenerator:
         s, world, data = self.settings, self.world, self.data
         rgb, depth = self.renderer.rgb_depth(data)
         objects = []
-        for i, (d, n_visible) in enumerate(zip(draws, visible)):
+        for i, (d, n_visible) in enumerate(zip(draws, visible, strict=True)):
             pos, quat = object_pose(world, data, d.slot)
             lo, hi = world_aabb(world, data, d.slot)
             slot = world.slots[d.slot]

@@ -7,7 +7,9 @@ use EGL (set up at ``import shopvrb2``); OSMesa works too with ``MUJOCO_GL=osmes
 
 from __future__ import annotations
 
+import atexit
 import os
+import weakref
 
 import mujoco
 import numpy as np
@@ -16,6 +18,11 @@ from shopvrb2.errors import RenderError
 from shopvrb2.world.assembly import VISUAL_GROUP, World
 
 NEAR_M, FAR_M = 0.05, 10.0
+
+
+def _free(context: mujoco.MjrContext, gl: mujoco.GLContext) -> None:
+    context.free()
+    gl.free()
 
 
 class SceneRenderer:
@@ -46,6 +53,11 @@ class SceneRenderer:
         extent = model.stat.extent
         model.vis.map.znear, model.vis.map.zfar = NEAR_M / extent, FAR_M / extent
         self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_50)
+        # free GL resources before interpreter teardown (else EGL raises in __del__ at exit)
+        # (registered after mujoco's EGL module, so it runs before mujoco terminates the display)
+        self._finalizer = weakref.finalize(self, _free, self._context, self._gl)
+        self._finalizer.atexit = False
+        atexit.register(self._finalizer)
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
         self._scene = mujoco.MjvScene(model, maxgeom=4000)
         self._scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = shadows
@@ -68,11 +80,8 @@ class SceneRenderer:
         self.close()
 
     def close(self) -> None:
-        """Free the GL resources (avoids EGL errors at interpreter exit)."""
-        if getattr(self, "_gl", None) is not None:
-            self._context.free()
-            self._gl.free()
-            self._gl = None
+        """Free the GL resources now (otherwise they are freed at garbage collection or exit)."""
+        self._finalizer()
 
     def _draw(self, data: mujoco.MjData, segment: bool) -> None:
         self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = segment

@@ -2,7 +2,14 @@
 
 from shopvrb2.catalog.appearance import COLOURS, MATERIALS, PALETTE, PALETTE_COLOUR, Material, rgba
 from shopvrb2.catalog.shapes import CollisionPart, ShapeModel, VisualPart, shape, shape_names
-from shopvrb2.catalog.spec import OBJECT_SETS, Appearance, ObjectSet, ObjectSpec, get_object_set, load_object_set
+from shopvrb2.catalog.spec import (
+    OBJECT_SETS,
+    Appearance,
+    ObjectSet,
+    ObjectSpec,
+    get_object_set,
+    load_object_set,
+)
 
 __all__ = [
     "COLOURS", "MATERIALS", "PALETTE", "PALETTE_COLOUR", "OBJECT_SETS", "Appearance", "CollisionPart", "Material",

@@ -67,6 +67,7 @@ class ShapeModel:
 ShapeFunction = Callable[..., ShapeModel]
 _SHAPES: dict[str, ShapeFunction] = {}
 WALL_SEGMENTS = 12
+MIN_FLOOR = 0.006  # collision floors are at least this thick: thinner ones let a dropped object tunnel through
 
 
 def shape(name: str) -> Callable[[ShapeFunction], ShapeFunction]:
@@ -152,7 +153,7 @@ def _revolved_wall(outer: np.ndarray, thickness: float, z0: float, key: str):
     visual = trimesh.creation.revolve(polygon, sections=48)
     half = math.pi / WALL_SEGMENTS
     stretch = 1.0 / math.cos(half)  # chords of the segments must cover the circle
-    parts = [_cylinder(outer[0, 0], floor_z, z0)]
+    parts = [_cylinder(outer[0, 0], max(floor_z, MIN_FLOOR), z0)]
     for band in range(len(outer) - 1):
         pts = []
         for (r, z) in (outer[band], outer[band + 1], inner[band], inner[band + 1]):

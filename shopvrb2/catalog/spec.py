@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from functools import cached_property, lru_cache
+from functools import cache, cached_property
 from importlib import resources
 from pathlib import Path
 from typing import Literal
@@ -152,7 +152,7 @@ def _builtin(filename: str) -> ObjectSet:
     return load_object_set(resources.files("shopvrb2.catalog") / "data" / filename)
 
 
-@lru_cache(maxsize=None)
+@cache
 def get_object_set(name: str) -> ObjectSet:
     """The registered object set ``name`` ('shop-vrb2' or 'ycb-vrb'), loaded once per process."""
     return OBJECT_SETS.get(name)()

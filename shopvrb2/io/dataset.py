@@ -77,3 +77,18 @@ class SceneDataset:
             "weights_g": torch.tensor([o.weight_g for o in scene.objects], dtype=torch.float32),
             "scene": scene,
         }
+
+
+def get_scene(root: Path | str, index: int) -> Scene:
+    """The scene with global ``index`` (indices run over train, then val, then test)."""
+    root = Path(root)
+    manifest = read_manifest(root)
+    for shard in manifest.shards:
+        if shard.first_index <= index < shard.first_index + shard.rows:
+            import pyarrow.compute as pc
+
+            table = read_table(root / shard.path)
+            row = table.filter(pc.equal(table.column("index"), index)).to_pylist()
+            return Scene.model_validate(row[0])
+    total = sum(manifest.counts.values())
+    raise InvalidInputError(f"scene {index} is not in {root}: it holds scenes 0..{total - 1}")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
 from shopvrb2.errors import DatasetFileError
 from shopvrb2.io.layout import FORMAT_VERSION, MANIFEST_PATH, atomic_write_text
@@ -31,6 +31,12 @@ class Manifest(BaseModel):
     settings: dict
     counts: dict[str, int]
     shards: list[ShardEntry]
+
+    @field_validator("counts")
+    @classmethod
+    def _split_order(cls, counts: dict[str, int]) -> dict[str, int]:
+        order = {"train": 0, "val": 1, "test": 2}
+        return dict(sorted(counts.items(), key=lambda kv: order.get(kv[0], 3)))
 
 
 def write_manifest(root: Path, manifest: Manifest) -> None:

@@ -183,7 +183,7 @@ def build_world(dataset: str = "shop-vrb2", copies: int = DEFAULT_COPIES, width:
     names, parks = [], []
     for spec_obj, size in object_set.variants():
         shape = object_set.shape_of(spec_obj, size)
-        for c in range(copies):
+        for _ in range(copies):
             i = len(names)
             park = np.array([-4.0 - 0.6 * (i % 12), -4.0 - 0.6 * (i // 12), 3.0])
             name = f"pool{i:03d}_{spec_obj.key}_{size.replace('-', '_')}"
@@ -197,7 +197,7 @@ def build_world(dataset: str = "shop-vrb2", copies: int = DEFAULT_COPIES, width:
 def _index_world(object_set, model, names, parks, camera_pose) -> World:
     slots, by_variant = [], {}
     geom_instance = np.full(model.ngeom, -1, dtype=np.int32)
-    for i, ((spec_obj, size, shape, name), park) in enumerate(zip(names, parks)):
+    for i, ((spec_obj, size, shape, name), park) in enumerate(zip(names, parks, strict=True)):
         body = model.body(name).id
         joint = model.body_jntadr[body]
         geoms = _geoms_of_body(model, body)

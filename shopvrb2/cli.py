@@ -1,0 +1,206 @@
+"""The ``shopvrb2`` command line: thin typer commands over the library. Known errors become one line + exit 2."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from pydantic import ValidationError
+from rich.console import Console
+from rich.table import Table
+
+from shopvrb2.errors import ShopVRB2Error
+
+app = typer.Typer(
+    help="SHOP-VRB2 / YCB-VRB: generate closed-loop embodied-reasoning benchmarks for robot manipulation in MuJoCo.",
+    no_args_is_help=True, pretty_exceptions_enable=False, rich_markup_mode="rich", add_completion=False,
+)
+console = Console()
+err_console = Console(stderr=True)
+
+DatasetOpt = Annotated[str, typer.Option("--dataset", "-d", help="Object set / benchmark: shop-vrb2 or ycb-vrb.")]
+OutOpt = Annotated[Path | None, typer.Option("--out", "-o", help="Dataset folder (default: ./shopvrb2-data/DATASET).")]
+FormatOpt = Annotated[str, typer.Option("--format", help="Output: human or json.")]
+DirArg = Annotated[Path, typer.Argument(help="A dataset folder written by 'shopvrb2 generate'.")]
+
+
+def _parse_resolution(text: str) -> tuple[int, int]:
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise typer.BadParameter(f"expected WIDTHxHEIGHT such as 640x480, got {text!r}") from None
+    return width, height
+
+
+def _parse_ratios(text: str) -> tuple[float, float, float]:
+    try:
+        parts = tuple(float(v) for v in text.split(":"))
+    except ValueError:
+        parts = ()
+    if len(parts) != 3:
+        raise typer.BadParameter(f"expected TRAIN:VAL:TEST such as 10:1:1, got {text!r}")
+    return parts  # type: ignore[return-value]
+
+
+GENERATE_EXAMPLES = """
+[bold]Examples[/bold]
+
+  shopvrb2 generate --scenes 50 --out demo          # a small SHOP-VRB2 set in ./demo
+  shopvrb2 generate                                 # the full 12000-scene benchmark (about 15 min on 2 cores)
+  shopvrb2 generate --dataset ycb-vrb               # the 30 YCB-VRB scenes
+  shopvrb2 generate --scenes 12000 --workers 8 --resolution 848x480
+
+Rerun the same command after an interruption: finished shards are kept and the job resumes.
+"""
+
+
+@app.command(epilog=GENERATE_EXAMPLES)
+def generate(
+    scenes: Annotated[int | None, typer.Option("--scenes", "-n", help="Number of scenes (default: 12000 for shop-vrb2, 30 for ycb-vrb).")] = None,
+    out: OutOpt = None,
+    seed: Annotated[int, typer.Option(help="Dataset seed: same seed and settings give byte-identical shards.")] = 0,
+    workers: Annotated[int | None, typer.Option("--workers", "-w", help="Parallel workers (0 = inline; default: CPU count). Does not change the output.")] = None,
+    dataset: DatasetOpt = "shop-vrb2",
+    resolution: Annotated[str, typer.Option(help="Image size WIDTHxHEIGHT (848x480 matches MuBlE).")] = "640x480",
+    split_ratios: Annotated[str | None, typer.Option(help="TRAIN:VAL:TEST proportions (default: 10:1:1; ycb-vrb: 0:0:1).")] = None,
+    shard_size: Annotated[int, typer.Option(help="Scenes per Parquet shard.")] = 100,
+    executor: Annotated[str, typer.Option(help="Where work runs: local (process pool).")] = "local",
+) -> None:
+    """Generate scenes (sample, place, settle in MuJoCo, render RGB-D + masks) into Parquet splits."""
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    from shopvrb2.catalog import OBJECT_SETS
+    from shopvrb2.generators.config import DEFAULT_SCENES, DEFAULT_SPLIT_RATIOS, GenerateConfig, SceneSettings
+    from shopvrb2.generators.pipeline import generate as run
+
+    OBJECT_SETS.get(dataset)
+    width, height = _parse_resolution(resolution)
+    config = GenerateConfig(
+        dataset=dataset, scenes=DEFAULT_SCENES[dataset] if scenes is None else scenes, seed=seed,
+        split_ratios=_parse_ratios(split_ratios) if split_ratios else DEFAULT_SPLIT_RATIOS[dataset],
+        shard_size=shard_size, scene=SceneSettings(width=width, height=height),
+    )
+    if workers is not None and workers < 0:
+        raise typer.BadParameter(f"--workers must be >= 0, got {workers}")
+    out = out or Path("shopvrb2-data") / dataset
+    columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("scenes"),
+               TimeElapsedColumn(), TimeRemainingColumn())
+    with Progress(*columns, console=err_console, transient=True) as progress:
+        bar = progress.add_task(f"generating {dataset}", total=None)
+
+        def on_start(todo: int, done: int) -> None:
+            progress.update(bar, total=todo + done, completed=done)
+
+        summary = run(config, out, workers=(os.cpu_count() or 1) if workers is None else workers, executor=executor,
+                      on_start=on_start, on_shard=lambda r: progress.advance(bar, r.task.stop - r.task.start))
+    table = Table(title=f"{dataset} → {out}", show_header=True)
+    for column in ("split", "scenes"):
+        table.add_column(column)
+    for split, n in summary.counts.items():
+        table.add_row(split, str(n))
+    console.print(table)
+    console.print(f"made {summary.made} scenes in {summary.seconds:.1f} s ({summary.scenes_per_second:.2f} scenes/s), "
+                  f"{summary.skipped} already done; {summary.resampled_fraction:.1%} needed re-sampling")
+
+
+@app.command()
+def info(root: DirArg, format: FormatOpt = "human") -> None:
+    """Counts, attribute and weight distributions and split sizes of a dataset."""
+    from shopvrb2.io.stats import dataset_stats
+
+    stats = dataset_stats(root)
+    if format == "json":
+        console.print_json(json.dumps(stats))
+        return
+    console.print(f"[bold]{stats['dataset']}[/bold]  {stats['scenes']} scenes in {stats['shards']} shards, seed {stats['seed']}, "
+                  f"format {stats['format_version']}")
+    console.print("splits: " + ", ".join(f"{k} {v}" for k, v in stats["splits"].items()))
+    console.print("objects per scene: " + ", ".join(f"{k}: {v}" for k, v in stats["objects_per_scene"].items())
+                  + "   table halves: " + ", ".join(f"{k} {v}" for k, v in stats["table_halves"].items())
+                  + f"   re-sampled: {stats['resampled_fraction']:.1%}")
+    for attribute, counts in stats["attributes"].items():
+        console.print(f"[bold]{attribute}[/bold]: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
+    weights = Table(title="weights (g)")
+    for column in ("name", "count", "min", "median", "max"):
+        weights.add_column(column, justify="right" if column != "name" else "left")
+    for name, w in stats["weights_g"].items():
+        weights.add_row(name, str(w["count"]), f"{w['min']:.1f}", f"{w['median']:.1f}", f"{w['max']:.1f}")
+    console.print(weights)
+
+
+@app.command()
+def show(
+    root: DirArg,
+    scene: Annotated[int, typer.Option("--scene", "-k", help="Global scene index (train, then val, then test).")] = 0,
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="PNG to write (default: scene_K.png).")] = None,
+) -> None:
+    """Write a PNG of a scene with its instance masks, outlines and labels drawn over it."""
+    from shopvrb2.io.dataset import get_scene
+    from shopvrb2.visualize import draw_scene, write_png
+
+    record = get_scene(root, scene)
+    out = out or Path(f"scene_{scene}.png")
+    write_png(out, draw_scene(record))
+    console.print(f"{record.scene_id}: {len(record.objects)} objects → {out}")
+
+
+@app.command()
+def doctor(frame: Annotated[Path | None, typer.Option(help="Also write the test frame to this PNG.")] = None) -> None:
+    """Report versions and the GL backend, and render a test frame; prints a fix for anything missing."""
+    from shopvrb2.doctor import render_check, version_checks
+
+    checks = version_checks() + render_check(str(frame) if frame else None)
+    table = Table(show_header=True)
+    for column in ("check", "", "detail", "fix"):
+        table.add_column(column)
+    for c in checks:
+        table.add_row(c.name, "[green]ok[/green]" if c.ok else "[red]FAIL[/red]", c.detail, "" if c.ok else c.fix)
+    console.print(table)
+    if not all(c.ok for c in checks):
+        raise typer.Exit(1)
+
+
+def _one_line(exc: BaseException) -> str:
+    if isinstance(exc, ValidationError):
+        err = exc.errors()[0]
+        field = ".".join(str(p) for p in err["loc"]) or exc.title
+        return f"invalid setting {field}: {err['msg']} (got {err.get('input')!r})"
+    return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+
+
+def main() -> None:
+    """Console entry point: runs the app and turns known errors into one line and exit code 2."""
+    try:
+        code = app(standalone_mode=False)
+        if isinstance(code, int) and code:
+            sys.exit(code)
+    except (ShopVRB2Error, ValidationError) as exc:
+        if os.environ.get("SHOPVRB2_DEBUG"):
+            raise
+        err_console.print(f"[red]error:[/red] {_one_line(exc)}", highlight=False, soft_wrap=True)
+        sys.exit(2)
+    except typer.Exit as exc:
+        sys.exit(exc.exit_code)
+    except typer.Abort:
+        err_console.print("aborted")
+        sys.exit(130)
+    except Exception as exc:  # usage errors (bad option values) arrive here with standalone_mode=False
+        if hasattr(exc, "format_message") and hasattr(exc, "exit_code"):  # click's ClickException, vendored by typer
+            err_console.print(f"[red]error:[/red] {exc.format_message()}", highlight=False, soft_wrap=True)
+            sys.exit(exc.exit_code)
+        raise
+
+
+if __name__ == "__main__":
+    main()

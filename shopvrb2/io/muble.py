@@ -1,0 +1,337 @@
+"""Import and export of scenes as MuBlE / SHOP-VRB2 scene JSON (the format of the original Blender generator)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pycocotools import mask as mask_utils
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from shopvrb2.catalog import COLOURS, MATERIALS, rgba
+from shopvrb2.errors import DatasetFileError
+from shopvrb2.io.layout import atomic_write_bytes, atomic_write_text
+from shopvrb2.records import (
+    Camera,
+    Directions,
+    EncodedImage,
+    Quat,
+    Relationships,
+    RLEMask,
+    Scene,
+    SceneObject,
+    Vec3,
+)
+
+#: Horizontal field of view assumed for an original MuBlE camera (its lens is not stored in the scene JSON):
+#: fitted to the §1.9 reference example (f ≈ 611 px at 848 px wide), a RealSense-D435-like colour camera.
+MUBLE_HFOV_DEG = 69.4
+_REL_KEYS = ("behind", "front", "left", "right")
+
+
+class _Loose(BaseModel):
+    model_config = ConfigDict(extra="ignore")
+
+
+class _Masked(_Loose):
+    mask: RLEMask
+
+
+class _BBox(_Loose):
+    x: float
+    y: float
+    z: float
+
+
+class _ObjExtra(_Loose):
+    index: int
+    rgba: tuple[float, float, float, float]
+    stiffness: float
+    yaw_deg: float
+    aabb_min: Vec3
+    aabb_max: Vec3
+    visible_pixels: int
+    pixel_coords: Vec3
+
+
+class _Obj(_Loose):
+    file: str
+    name: str
+    shape: str
+    size: str
+    material: str
+    coords: Vec3 = Field(alias="3d_coords")
+    orientation: Quat
+    rotation: float
+    pixel_coords: Vec3
+    colour: str
+    weight_gt: float
+    movability: str
+    bbox: _BBox
+    scale_factor: float
+    stackable: bool
+    stack_base: bool
+    pickupable: bool
+    mask: RLEMask
+    shopvrb2: _ObjExtra | None = None
+
+
+class _Cam(_Loose):
+    position: Vec3
+    rotation: Vec3 | None = None
+    rotation_mode: str = "XYZ"
+    rotation_quaternion_wxyz: Quat | None = None
+    name: str = "scene"
+    fovy_deg: float | None = None
+    fx: float | None = None
+    fy: float | None = None
+    cx: float | None = None
+    cy: float | None = None
+    width: int | None = None
+    height: int | None = None
+    world_to_camera: list[float] | None = None
+
+
+class _SceneExtra(_Loose):
+    scene_id: str
+    index: int
+    dataset: str
+    seed: int
+    attempts: int
+    depth_filename: str | None = None
+
+
+class _Scene(_Loose):
+    split: str
+    image_index: int
+    image_filename: str
+    objects: list[_Obj]
+    directions: Directions
+    camera_params: _Cam
+    lamp_params: dict[str, Any] = {}
+    table: _Masked
+    robot: _Masked
+    relationships: Relationships
+    shopvrb2: _SceneExtra | None = None
+
+
+def scene_to_muble(scene: Scene) -> dict:
+    """One MuBlE scene dict, with a ``shopvrb2`` key (per object and per scene) holding what MuBlE lacks.
+
+    ``orientation`` stays a wxyz quaternion, as in MuBlE scene files (only sequence files use xyzw).
+    ``camera_params`` keeps MuBlE's ``position`` but replaces its Euler ``rotation`` with
+    ``rotation_quaternion_wxyz`` (camera-to-world, looking along -z with +y up) plus the intrinsics and the
+    OpenCV ``world_to_camera`` matrix. ``lamp_params`` is empty: no lamps are recorded.
+    """
+    c = scene.camera
+    return {
+        "split": scene.split, "image_index": scene.index, "image_filename": scene.image.path,
+        "objects": [_object_to_muble(o) for o in scene.objects],
+        "directions": {k: list(getattr(scene.directions, k)) for k in (*_REL_KEYS, "above", "below")},
+        "camera_params": {"position": list(c.position), "rotation_quaternion_wxyz": list(c.orientation),
+                          "fovy_deg": c.fovy_deg, "fx": c.fx, "fy": c.fy, "cx": c.cx, "cy": c.cy, "width": c.width,
+                          "height": c.height, "world_to_camera": list(c.world_to_camera), "name": c.name},
+        "lamp_params": {},
+        "table": {"mask": _mask_dict(scene.table_mask)},
+        "robot": {"mask": _mask_dict(scene.robot_mask)},
+        "relationships": {k: getattr(scene.relationships, k) for k in _REL_KEYS},
+        "shopvrb2": {"scene_id": scene.scene_id, "index": scene.index, "dataset": scene.dataset, "seed": scene.seed,
+                     "attempts": scene.attempts, "depth_filename": scene.depth.path},
+    }
+
+
+def _mask_dict(m: RLEMask) -> dict:
+    return {"size": list(m.size), "counts": m.counts}
+
+
+def _object_to_muble(o: SceneObject) -> dict:
+    u, v, depth = o.pixel_coords
+    return {
+        "file": o.model, "name": o.name, "shape": o.shape, "size": o.size, "material": o.material,
+        "3d_coords": list(o.position), "orientation": list(o.orientation), "rotation": o.yaw_deg,
+        "pixel_coords": [round(u), round(v), depth], "colour": o.colour, "weight_gt": o.weight_g, "weight": None,
+        "movability": o.movability, "bbox": dict(zip("xyz", o.bbox, strict=True)), "scale_factor": o.scale_factor,
+        "stackable": o.stackable, "stack_base": o.stack_base, "pickupable": o.pickupable, "mask": _mask_dict(o.mask),
+        "shopvrb2": {"index": o.index, "rgba": list(o.rgba), "stiffness": o.stiffness, "yaw_deg": o.yaw_deg,
+                     "aabb_min": list(o.aabb_min), "aabb_max": list(o.aabb_max), "visible_pixels": o.visible_pixels,
+                     "pixel_coords": list(o.pixel_coords)},
+    }
+
+
+def export_scenes(scenes: list[Scene], path: Path, split: str, write_images: bool = True) -> None:
+    """Write the combined MuBlE file ``{"info", "scenes"}`` atomically, and each scene's PNGs to ``images/``.
+
+    ``info.date`` is null so that the output is deterministic. Images go to
+    ``<path.parent>/images/<image filename>`` (the depth PNG beside it, under its own name).
+    """
+    from shopvrb2 import __version__
+
+    path = Path(path)
+    doc = {"info": {"date": None, "version": __version__, "split": split, "license": "CC-BY 4.0"},
+           "scenes": [scene_to_muble(s) for s in scenes]}
+    if write_images:
+        for s in scenes:
+            for img in (s.image, s.depth):
+                if img.bytes:
+                    atomic_write_bytes(path.parent / "images" / img.path, img.bytes)
+    atomic_write_text(path, json.dumps(doc, indent=1) + "\n")
+
+
+def muble_to_scene(d: dict, *, dataset: str = "shop-vrb2", image: bytes | None = None,
+                   depth: bytes | None = None) -> Scene:
+    """The inverse of :func:`scene_to_muble`; also reads original MuBlE scenes (no ``shopvrb2`` keys).
+
+    For an original scene the missing values are derived: rgba and stiffness from the catalog's colours and
+    materials, the world AABB from the position, yaw and ``bbox``, visible pixels from the mask area, seed
+    and attempts 0, and the camera from its Euler ``rotation`` with :data:`MUBLE_HFOV_DEG`. Missing images
+    become empty bytes. Raises :class:`DatasetFileError` naming the object and field.
+    """
+    where = f"scene {d.get('image_index', '?')}" if isinstance(d, dict) else "scene"
+    return _to_scene(d, where, dataset, image, depth)
+
+
+def _to_scene(d: Any, where: str, dataset: str, image: bytes | None, depth: bytes | None) -> Scene:
+    if not isinstance(d, dict):
+        raise DatasetFileError(f"{where}: not a JSON object")
+    try:
+        m = _Scene.model_validate(d)
+        objects = [_to_object(i, o, where) for i, o in enumerate(m.objects)]
+        extra = m.shopvrb2
+        stem = Path(m.image_filename).stem
+        return Scene(
+            scene_id=extra.scene_id if extra else stem, index=extra.index if extra else m.image_index,
+            dataset=extra.dataset if extra else dataset, split=m.split, seed=extra.seed if extra else 0,
+            attempts=extra.attempts if extra else 0, objects=objects,
+            camera=_to_camera(m.camera_params, m.table.mask.size, where),
+            directions=m.directions, relationships=m.relationships, table_mask=m.table.mask, robot_mask=m.robot.mask,
+            image=EncodedImage(bytes=image or b"", path=m.image_filename),
+            depth=EncodedImage(bytes=depth or b"", path=(extra and extra.depth_filename) or f"{stem}_depth.png"),
+        )
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        loc = list(err["loc"])
+        if len(loc) >= 2 and loc[0] == "objects" and isinstance(loc[1], int):
+            where, loc = f"{where}: object {loc[1]}", loc[2:]
+        field = ".".join(str(p) for p in loc)
+        what = f"missing field {field!r}" if err["type"] == "missing" else f"field {field!r}: {err['msg']}"
+        raise DatasetFileError(f"{where}: {what}") from None
+
+
+def _to_object(i: int, o: _Obj, where: str) -> SceneObject:
+    x = o.shopvrb2
+    if x is None:
+        for field, value, known in (("colour", o.colour, COLOURS), ("material", o.material, MATERIALS)):
+            if value not in known:
+                raise DatasetFileError(f"{where}: object {i}: field {field!r}: unknown {field} {value!r}")
+        c, s = abs(math.cos(math.radians(o.rotation))), abs(math.sin(math.radians(o.rotation)))
+        half = ((c * o.bbox.x + s * o.bbox.y) / 2, (s * o.bbox.x + c * o.bbox.y) / 2)
+        px, py, pz = o.coords
+        x = _ObjExtra(index=i, rgba=rgba(o.colour, o.material), stiffness=MATERIALS[o.material].stiffness,
+                      yaw_deg=o.rotation, aabb_min=(round(px - half[0], 6), round(py - half[1], 6), pz),
+                      aabb_max=(round(px + half[0], 6), round(py + half[1], 6), pz + o.bbox.z),
+                      visible_pixels=int(mask_utils.area(o.mask.model_dump())), pixel_coords=o.pixel_coords)
+    return SceneObject(
+        index=x.index, model=o.file, name=o.name, shape=o.shape, size=o.size, scale_factor=o.scale_factor,
+        material=o.material, colour=o.colour, rgba=x.rgba, weight_g=o.weight_gt, stiffness=x.stiffness,
+        movability=o.movability, stackable=o.stackable, stack_base=o.stack_base, pickupable=o.pickupable,
+        position=o.coords, orientation=o.orientation, yaw_deg=x.yaw_deg, bbox=(o.bbox.x, o.bbox.y, o.bbox.z),
+        aabb_min=x.aabb_min, aabb_max=x.aabb_max, pixel_coords=x.pixel_coords, visible_pixels=x.visible_pixels,
+        mask=o.mask,
+    )
+
+
+def _to_camera(c: _Cam, size: tuple[int, int], where: str) -> Camera:
+    if c.rotation_quaternion_wxyz is not None:
+        quat = c.rotation_quaternion_wxyz
+        r = _quat_to_mat(np.asarray(quat))
+    elif c.rotation is not None:
+        order = c.rotation_mode.upper().removeprefix("EULER")
+        if sorted(order) != ["X", "Y", "Z"]:
+            raise DatasetFileError(f"{where}: field 'camera_params.rotation_mode': unknown mode {c.rotation_mode!r}")
+        r = np.eye(3)
+        for axis in order:  # the mode names the order of application; rotation is always (x, y, z) angles
+            r = _axis_rot(axis, math.radians(c.rotation["XYZ".index(axis)])) @ r
+        quat = tuple(round(float(v), 6) for v in _mat_to_quat(r))
+    else:
+        raise DatasetFileError(f"{where}: missing field 'camera_params.rotation'")
+    h, w = c.height or size[0], c.width or size[1]
+    f = max(w, h) / 2 / math.tan(math.radians(MUBLE_HFOV_DEG) / 2)  # Blender's sensor fit AUTO: larger side
+    fovy = c.fovy_deg if c.fovy_deg is not None else round(math.degrees(2 * math.atan(h / 2 / f)), 6)
+    if c.world_to_camera is None:
+        r_cv = r @ np.diag([1.0, -1.0, -1.0])  # OpenCV axes: x right, y down, z forward
+        ext = np.eye(4)
+        ext[:3, :3], ext[:3, 3] = r_cv.T, -r_cv.T @ np.asarray(c.position)
+        w2c = [round(float(v), 6) for v in ext.flatten()]
+    else:
+        w2c = c.world_to_camera
+    pick = lambda v, default: round(default, 6) if v is None else v  # noqa: E731
+    return Camera(name=c.name, width=w, height=h, fovy_deg=fovy, fx=pick(c.fx, f), fy=pick(c.fy, f),
+                  cx=pick(c.cx, w / 2), cy=pick(c.cy, h / 2), position=c.position, orientation=quat,
+                  world_to_camera=w2c)
+
+
+def _axis_rot(axis: str, a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    i, j = {"X": (1, 2), "Y": (2, 0), "Z": (0, 1)}[axis]
+    r = np.eye(3)
+    r[i, i], r[i, j], r[j, i], r[j, j] = c, -s, s, c
+    return r
+
+
+def _quat_to_mat(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = q / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def _mat_to_quat(m: np.ndarray) -> np.ndarray:
+    """wxyz quaternion of a rotation matrix (Bar-Itzhack's eigenvector method), with w >= 0."""
+    k = np.array([[m[0, 0] + m[1, 1] + m[2, 2], m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1]],
+                  [m[2, 1] - m[1, 2], m[0, 0] - m[1, 1] - m[2, 2], m[0, 1] + m[1, 0], m[0, 2] + m[2, 0]],
+                  [m[0, 2] - m[2, 0], m[0, 1] + m[1, 0], m[1, 1] - m[0, 0] - m[2, 2], m[1, 2] + m[2, 1]],
+                  [m[1, 0] - m[0, 1], m[0, 2] + m[2, 0], m[1, 2] + m[2, 1], m[2, 2] - m[0, 0] - m[1, 1]]]) / 3
+    q = np.linalg.eigh(k)[1][:, -1]
+    return -q if q[0] < 0 else q
+
+
+def import_scenes(path: Path, dataset: str = "shop-vrb2") -> list[Scene]:
+    """Read a combined MuBlE file, a single-scene file or a folder of single-scene ``*.json`` files.
+
+    Images are read from ``images/`` beside the JSON or one level up, when present. Every problem raises
+    :class:`DatasetFileError` naming the file, the scene and the field.
+    """
+    path = Path(path)
+    files = sorted(path.glob("*.json")) if path.is_dir() else [path]
+    if not files:
+        raise DatasetFileError(f"{path}: no *.json scene files in the folder")
+    scenes = []
+    for file in files:
+        try:
+            doc = json.loads(file.read_text(encoding="utf-8"))
+        except OSError as exc:
+            raise DatasetFileError(f"{file}: cannot read: {exc.strerror or exc}") from None
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise DatasetFileError(f"{file.name}: not JSON: {exc}") from None
+        items = doc["scenes"] if isinstance(doc, dict) and "scenes" in doc else [doc]
+        if not isinstance(items, list):
+            raise DatasetFileError(f"{file.name}: field 'scenes': not a list")
+        for i, d in enumerate(items):
+            meta = d if isinstance(d, dict) else {}
+            extra = meta.get("shopvrb2") if isinstance(meta.get("shopvrb2"), dict) else {}
+            image = _find_image(file.parent, meta.get("image_filename"))
+            depth = _find_image(file.parent, extra.get("depth_filename"))
+            scenes.append(_to_scene(d, f"{file.name}: scene {i}", dataset, image, depth))
+    return scenes
+
+
+def _find_image(folder: Path, name: Any) -> bytes | None:
+    if not isinstance(name, str) or not name:
+        return None
+    for candidate in (folder / "images" / name, folder.parent / "images" / name):
+        if candidate.is_file():
+            return candidate.read_bytes()
+    return None

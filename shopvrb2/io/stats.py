@@ -1,0 +1,53 @@
+"""Dataset statistics for ``shopvrb2 info``: counts, attribute and weight distributions, split sizes."""
+
+from __future__ import annotations
+
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from shopvrb2.io.dataset import shard_paths
+from shopvrb2.io.manifest import read_manifest
+from shopvrb2.io.shards import read_table
+
+
+def dataset_stats(root: Path | str) -> dict:
+    """Summary statistics of a dataset folder, read from the object columns only (images are not loaded)."""
+    root = Path(root)
+    manifest = read_manifest(root)
+    attributes = {k: Counter() for k in ("name", "material", "colour", "size")}
+    weights: dict[str, list[float]] = {}
+    per_scene: Counter = Counter()
+    halves = Counter()
+    attempts: list[int] = []
+    for split, n in manifest.counts.items():
+        if n == 0:
+            continue
+        for path in shard_paths(root, split):
+            table = read_table(path, columns=["objects", "attempts"])
+            attempts += table.column("attempts").to_pylist()
+            for objects in table.column("objects").to_pylist():
+                per_scene[len(objects)] += 1
+                for o in objects:
+                    for k, counter in attributes.items():
+                        counter[o[k]] += 1
+                    weights.setdefault(o["name"], []).append(o["weight_g"])
+                    halves["left (y<0)" if o["position"][1] < 0 else "right (y>0)"] += 1
+    weight_table = {
+        name: {"count": len(w), "min": float(np.min(w)), "median": float(np.median(w)), "max": float(np.max(w))}
+        for name, w in sorted(weights.items())
+    }
+    return {
+        "dataset": manifest.dataset,
+        "seed": manifest.seed,
+        "format_version": manifest.format_version,
+        "splits": manifest.counts,
+        "scenes": sum(manifest.counts.values()),
+        "shards": len(manifest.shards),
+        "objects_per_scene": dict(sorted(per_scene.items())),
+        "table_halves": dict(halves),
+        "resampled_fraction": sum(a > 1 for a in attempts) / max(1, len(attempts)),
+        "attributes": {k: dict(c.most_common()) for k, c in attributes.items()},
+        "weights_g": weight_table,
+    }

@@ -1,0 +1,24 @@
+"""Shared fixtures: one small real dataset generated once per test session (real MuJoCo, EGL rendering)."""
+
+from __future__ import annotations
+
+import pytest
+from shopvrb2.generators.config import GenerateConfig
+from shopvrb2.generators.pipeline import generate
+
+import shopvrb2  # noqa: F401  (headless GL before mujoco loads)
+
+SMALL = GenerateConfig(scenes=12, seed=7, shard_size=4)
+
+
+@pytest.fixture(scope="session")
+def small_dataset(tmp_path_factory):
+    """12 SHOP-VRB2 scenes (10 train / 1 val / 1 test) in 5 shards, generated inline."""
+    out = tmp_path_factory.mktemp("data") / "small"
+    generate(SMALL, out, workers=0)
+    return out
+
+
+@pytest.fixture(scope="session")
+def small_scenes(small_dataset):
+    return [s for split in ("train", "val", "test") for s in shopvrb2.load(small_dataset, split)]

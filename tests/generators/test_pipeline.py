@@ -1,0 +1,72 @@
+"""The generation job: byte-identical output for any worker count, resume after SIGKILL, split plan."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from conftest import SMALL
+from shopvrb2.generators.config import GenerateConfig
+from shopvrb2.generators.pipeline import generate, plan, split_counts
+
+from shopvrb2.io.manifest import read_manifest
+
+
+def _files(root: Path) -> dict[str, bytes]:
+    return {p.relative_to(root).as_posix(): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def test_split_counts_follow_the_ratios():
+    assert split_counts(12000, (10, 1, 1)) == {"train": 10000, "val": 1000, "test": 1000}
+    assert split_counts(30, (0, 0, 1)) == {"train": 0, "val": 0, "test": 30}
+    assert sum(split_counts(13, (10, 1, 1)).values()) == 13
+
+
+def test_plan_covers_every_index_once(tmp_path):
+    tasks = plan(GenerateConfig(scenes=23, shard_size=4), tmp_path)
+    indices = [i for t in tasks for i in range(t.start, t.stop)]
+    assert indices == list(range(23))
+    assert {t.path.name for t in tasks} >= {"train-00000-of-00005.parquet", "val-00000-of-00001.parquet"}
+
+
+def test_two_workers_write_the_same_bytes_as_one_inline_run(small_dataset, tmp_path):
+    out = tmp_path / "parallel"
+    generate(SMALL, out, workers=2)
+    assert _files(out) == _files(small_dataset)
+
+
+def test_rerunning_a_finished_job_does_nothing(small_dataset):
+    before = _files(small_dataset)
+    summary = generate(SMALL, small_dataset, workers=0)
+    assert summary.made == 0 and summary.skipped == SMALL.scenes
+    assert _files(small_dataset) == before
+
+
+def test_a_killed_job_resumes_without_redoing_or_corrupting_shards(tmp_path):
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "shopvrb2.cli", "generate", "--scenes", "10", "--shard-size", "2", "--seed", "5",
+           "--workers", "1", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.time() + 240
+    while time.time() < deadline and len(list((out / "data").glob("*.parquet")) if (out / "data").exists() else []) < 2:
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGKILL)  # the CLI and its worker, mid-job
+    proc.wait()
+    survivors = {p.name: p.stat().st_mtime_ns for p in (out / "data").glob("*.parquet")}
+    assert 2 <= len(survivors) < 5 and not (out / "manifest.json").exists()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    for name, mtime in survivors.items():
+        assert (out / "data" / name).stat().st_mtime_ns == mtime, f"{name} was regenerated"
+    reference = tmp_path / "reference"
+    generate(GenerateConfig(scenes=10, shard_size=2, seed=5), reference, workers=0)
+    assert _files(out) == _files(reference)
+    assert not list((out / "data").glob(".*"))  # no temp files left behind
+
+
+def test_manifest_records_settings_counts_and_hashes(small_dataset):
+    manifest = read_manifest(small_dataset)
+    assert manifest.seed == SMALL.seed and manifest.counts == {"train": 10, "val": 1, "test": 1}
+    assert manifest.settings == SMALL.recorded()
+    assert len(manifest.shards) == 5 and all(len(s.sha256) == 64 for s in manifest.shards)

@@ -1,0 +1,65 @@
+"""The command line as a user runs it: real subprocesses, one-line errors with exit code 2."""
+
+import subprocess
+import sys
+
+import pytest
+
+
+def run(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "shopvrb2.cli", *args], capture_output=True, text=True, cwd=cwd)
+
+
+def test_importing_shopvrb2_prints_nothing():
+    out = subprocess.run([sys.executable, "-c", "import shopvrb2, shopvrb2.world.assembly, robosuite"],
+                         capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout == "" and out.stderr == ""
+
+
+@pytest.mark.parametrize("args, message", [
+    (["generate", "--dataset", "shop-vrb3"], "object set 'shop-vrb3' is not registered. Did you mean 'shop-vrb2'?"),
+    (["generate", "--scenes", "0"], "scenes"),
+    (["generate", "--scenes", "-4"], "greater than 0"),
+    (["generate", "--resolution", "big"], "WIDTHxHEIGHT"),
+    (["generate", "--split-ratios", "1:1"], "TRAIN:VAL:TEST"),
+    (["info", "/nonexistent/folder"], "no manifest.json"),
+])
+def test_bad_input_is_one_line_and_exit_code_2(args, message):
+    out = run(*args)
+    assert out.returncode == 2, out.stderr
+    assert message in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1, out.stderr
+
+
+def test_an_output_folder_with_other_files_is_refused_and_left_alone(tmp_path):
+    (tmp_path / "notes.txt").write_text("mine")
+    out = run("generate", "--scenes", "2", "--out", str(tmp_path))
+    assert out.returncode == 2 and "already holds other files (notes.txt)" in out.stderr
+    assert [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
+
+
+def test_a_rerun_with_other_settings_is_refused(small_dataset):
+    out = run("generate", "--scenes", "12", "--shard-size", "4", "--seed", "8", "--out", str(small_dataset))
+    assert out.returncode == 2 and "seed" in out.stderr and "differ" in out.stderr
+
+
+def test_info_and_show(small_dataset, tmp_path):
+    out = run("info", str(small_dataset))
+    assert out.returncode == 0 and "12 scenes" in out.stdout and "weights (g)" in out.stdout
+    js = run("info", str(small_dataset), "--format", "json")
+    assert '"objects_per_scene"' in js.stdout
+    png = tmp_path / "k.png"
+    shown = run("show", str(small_dataset), "--scene", "2", "--out", str(png))
+    assert shown.returncode == 0 and png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_doctor_renders_a_frame(tmp_path):
+    frame = tmp_path / "frame.png"
+    out = run("doctor", "--frame", str(frame))
+    assert out.returncode == 0, out.stdout
+    assert "render" in out.stdout and frame.exists()
+
+
+def test_help_teaches_with_examples():
+    out = run("generate", "--help")
+    assert out.returncode == 0 and "Examples" in out.stdout and "--scenes" in out.stdout
