@@ -1,0 +1,21 @@
+# The two commands of the README. Both set everything up on a fresh machine (scripts/setup.sh).
+SHELL := /bin/bash
+export MUJOCO_GL ?= egl
+DEMO := shopvrb2-data/demo
+
+.PHONY: demo test setup bench
+
+setup:
+	@scripts/setup.sh
+
+demo: setup
+	rm -rf $(DEMO)
+	.venv/bin/shopvrb2 generate --scenes 24 --workers 2 --shard-size 8 --out $(DEMO)
+	.venv/bin/shopvrb2 info $(DEMO)
+	.venv/bin/shopvrb2 show $(DEMO) --scene 0 --out $(DEMO)/scene_0.png
+
+test: setup
+	.venv/bin/python -m pytest -q
+
+bench: setup
+	.venv/bin/python bench/scene_throughput.py
