@@ -7,7 +7,6 @@ settings is refused instead of mixing two datasets.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Callable
@@ -19,10 +18,8 @@ import pyarrow.parquet as pq
 from shopvrb2.generators.config import SPLITS, GenerateConfig, SceneSettings
 
 import shopvrb2
-from shopvrb2.errors import OutputDirError
-from shopvrb2.io.card import render_card
-from shopvrb2.io.layout import CARD_PATH, DATA_DIR, JOB_PATH, atomic_write_text, shard_path
-from shopvrb2.io.manifest import Manifest, ShardEntry, write_manifest
+from shopvrb2.io.layout import DATA_DIR, claim_output, shard_path
+from shopvrb2.io.manifest import Manifest, ShardEntry, finish_dataset
 from shopvrb2.io.shards import sha256_file, write_shard
 from shopvrb2.parallel import make_executor
 
@@ -89,25 +86,6 @@ def plan(config: GenerateConfig, out: Path) -> list[ShardTask]:
     return tasks
 
 
-def _claim_output(out: Path, config: GenerateConfig) -> None:
-    """Make ``out`` ours: empty or absent, or a folder of this very job (resume); anything else is refused."""
-    job_file = out / JOB_PATH
-    if out.exists() and not out.is_dir():
-        raise OutputDirError(f"--out {out} is a file, not a folder")
-    if job_file.exists():
-        recorded = json.loads(job_file.read_text())
-        if recorded != config.recorded():
-            changed = sorted(k for k in set(recorded) | set(config.recorded()) if recorded.get(k) != config.recorded().get(k))
-            raise OutputDirError(f"{out} holds a dataset generated with other settings ({', '.join(changed)} differ); "
-                                 "rerun with the same settings to resume, or choose another --out")
-        return
-    if out.exists() and any(out.iterdir()):
-        shown = ", ".join(sorted(p.name for p in out.iterdir())[:3])
-        raise OutputDirError(f"--out {out} already holds other files ({shown}); choose an empty or new folder")
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(job_file, json.dumps(config.recorded(), indent=2, sort_keys=True) + "\n")
-
-
 def _shard_done(task: ShardTask) -> bool:
     if not task.path.exists():
         return False
@@ -147,7 +125,7 @@ def generate(config: GenerateConfig, out: Path, *, workers: int = 1, executor: s
         on_shard: called after every finished shard (progress bars).
     """
     out = Path(out)
-    _claim_output(out, config)
+    claim_output(out, config.recorded())
     for stale in (out / DATA_DIR).glob(".*.tmp"):
         stale.unlink()  # a temp file left by a killed worker
     tasks = plan(config, out)
@@ -173,5 +151,4 @@ def _finish(out: Path, config: GenerateConfig, tasks: list[ShardTask]) -> None:
                          first_index=t.start, sha256=sha256_file(t.path)) for t in tasks]
     manifest = Manifest(shopvrb2_version=shopvrb2.__version__, dataset=config.dataset, seed=config.seed,
                         settings=config.recorded(), counts=split_counts(config.scenes, config.split_ratios), shards=shards)
-    write_manifest(out, manifest)
-    atomic_write_text(out / CARD_PATH, render_card(manifest))
+    finish_dataset(out, manifest)

@@ -156,6 +156,32 @@ def show(
 
 
 @app.command()
+def export(
+    root: DirArg,
+    out: Annotated[Path, typer.Option("--out", "-o", help="Folder for <split>_scenes.json and images/.")],
+    split: Annotated[str, typer.Option(help="Split to export.")] = "train",
+) -> None:
+    """Export a split as MuBlE / SHOP-VRB2 scene JSON (with the PNGs), for tools built on the original code."""
+    from shopvrb2.io.convert import export_muble
+
+    console.print(f"wrote {export_muble(root, split, out)}")
+
+
+@app.command("import")
+def import_(
+    source: Annotated[Path, typer.Argument(help="MuBlE scene JSON: a combined file, one scene file, or a folder of them.")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="New dataset folder to create.")],
+    dataset: DatasetOpt = "shop-vrb2",
+) -> None:
+    """Import MuBlE / SHOP-VRB2 scene JSON into a shopvrb2 dataset folder (Parquet shards + manifest)."""
+    from shopvrb2.io.convert import import_muble
+
+    manifest = import_muble(source, out, dataset=dataset)
+    console.print(f"imported {sum(manifest.counts.values())} scenes → {out} (" +
+                  ", ".join(f"{k} {v}" for k, v in manifest.counts.items()) + ")")
+
+
+@app.command()
 def doctor(frame: Annotated[Path | None, typer.Option(help="Also write the test frame to this PNG.")] = None) -> None:
     """Report versions and the GL backend, and render a test frame; prints a fix for anything missing."""
     from shopvrb2.doctor import render_check, version_checks

@@ -20,6 +20,19 @@ from shopvrb2.world.assembly import VISUAL_GROUP, World
 NEAR_M, FAR_M = 0.05, 10.0
 
 
+def _gl_context_class():
+    """The GL context class of the backend in ``MUJOCO_GL``, even if mujoco was imported before shopvrb2
+    (mujoco binds ``mujoco.GLContext`` at its own import, when the variable may not have been set yet)."""
+    backend = os.environ.get("MUJOCO_GL", "")
+    if backend == "egl":
+        from mujoco.egl import GLContext
+    elif backend == "osmesa":
+        from mujoco.osmesa import GLContext
+    else:
+        GLContext = mujoco.GLContext
+    return GLContext
+
+
 def _free(context: mujoco.MjrContext, gl: mujoco.GLContext) -> None:
     context.free()
     gl.free()
@@ -42,7 +55,7 @@ class SceneRenderer:
             )
         self.world, self.width, self.height = world, width, height
         try:
-            self._gl = mujoco.GLContext(width, height)
+            self._gl = _gl_context_class()(width, height)
             self._gl.make_current()
         except Exception as exc:  # mujoco raises plain errors for a missing GL platform
             backend = os.environ.get("MUJOCO_GL", "<unset>")

@@ -63,3 +63,22 @@ def test_doctor_renders_a_frame(tmp_path):
 def test_help_teaches_with_examples():
     out = run("generate", "--help")
     assert out.returncode == 0 and "Examples" in out.stdout and "--scenes" in out.stdout
+
+
+def test_export_then_import_gives_an_equivalent_dataset(small_dataset, tmp_path):
+    import shopvrb2
+
+    exported = run("export", str(small_dataset), "--split", "train", "--out", str(tmp_path / "muble"))
+    assert exported.returncode == 0, exported.stderr
+    assert (tmp_path / "muble" / "train_scenes.json").exists() and list((tmp_path / "muble" / "images").glob("*.png"))
+    imported = run("import", str(tmp_path / "muble" / "train_scenes.json"), "--out", str(tmp_path / "back"))
+    assert imported.returncode == 0, imported.stderr
+    assert shopvrb2.load(tmp_path / "back", "train") == shopvrb2.load(small_dataset, "train")
+
+
+def test_importing_a_broken_muble_file_is_one_line(tmp_path):
+    bad = tmp_path / "scenes.json"
+    bad.write_text('{"info": {}, "scenes": [{"split": "train"}]}')
+    out = run("import", str(bad), "--out", str(tmp_path / "x"))
+    assert out.returncode == 2 and "scenes.json" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "x").exists()

@@ -80,15 +80,15 @@ class SceneDataset:
 
 
 def get_scene(root: Path | str, index: int) -> Scene:
-    """The scene with global ``index`` (indices run over train, then val, then test)."""
+    """The scene with global ``index`` (generated datasets number train, then val, then test)."""
+    import pyarrow.compute as pc
+
     root = Path(root)
     manifest = read_manifest(root)
     for shard in manifest.shards:
-        if shard.first_index <= index < shard.first_index + shard.rows:
-            import pyarrow.compute as pc
-
-            table = read_table(root / shard.path)
-            row = table.filter(pc.equal(table.column("index"), index)).to_pylist()
-            return Scene.model_validate(row[0])
+        path = root / shard.path
+        if index in read_table(path, columns=["index"]).column("index").to_pylist():
+            table = read_table(path)
+            return Scene.model_validate(table.filter(pc.equal(table.column("index"), index)).to_pylist()[0])
     total = sum(manifest.counts.values())
-    raise InvalidInputError(f"scene {index} is not in {root}: it holds scenes 0..{total - 1}")
+    raise InvalidInputError(f"scene {index} is not in {root}: it holds {total} scenes (indices 0..{total - 1} when generated)")

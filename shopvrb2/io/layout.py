@@ -13,9 +13,12 @@
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 from pathlib import Path
+
+from shopvrb2.errors import OutputDirError
 
 FORMAT_VERSION = "1.0"
 CARD_PATH = "README.md"
@@ -50,3 +53,26 @@ def atomic_write_bytes(path: Path, payload: bytes) -> None:
 
 def atomic_write_text(path: Path, text: str) -> None:
     atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def claim_output(out: Path, settings: dict) -> None:
+    """Make ``out`` a dataset folder owned by a job with ``settings``.
+
+    ``out`` may be absent, empty, or a folder of a job with the very same settings (a resume). A folder
+    with other files, or of a job with other settings, is refused and left untouched.
+    """
+    job_file = out / JOB_PATH
+    if out.exists() and not out.is_dir():
+        raise OutputDirError(f"--out {out} is a file, not a folder")
+    if job_file.exists():
+        recorded = json.loads(job_file.read_text())
+        if recorded != settings:
+            changed = sorted(k for k in set(recorded) | set(settings) if recorded.get(k) != settings.get(k))
+            raise OutputDirError(f"{out} holds a dataset made with other settings ({', '.join(changed)} differ); "
+                                 "rerun with the same settings to resume, or choose another --out")
+        return
+    if out.exists() and any(out.iterdir()):
+        shown = ", ".join(sorted(p.name for p in out.iterdir())[:3])
+        raise OutputDirError(f"--out {out} already holds other files ({shown}); choose an empty or new folder")
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(job_file, json.dumps(settings, indent=2, sort_keys=True) + "\n")

@@ -8,7 +8,7 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
 from shopvrb2.errors import DatasetFileError
-from shopvrb2.io.layout import FORMAT_VERSION, MANIFEST_PATH, atomic_write_text
+from shopvrb2.io.layout import CARD_PATH, FORMAT_VERSION, MANIFEST_PATH, atomic_write_text
 
 
 class ShardEntry(BaseModel):
@@ -41,6 +41,14 @@ class Manifest(BaseModel):
 
 def write_manifest(root: Path, manifest: Manifest) -> None:
     atomic_write_text(root / MANIFEST_PATH, json.dumps(manifest.model_dump(mode="json"), indent=2, sort_keys=True) + "\n")
+
+
+def finish_dataset(root: Path, manifest: Manifest) -> None:
+    """Write the manifest and the dataset card: the last step of a job, after every shard is in place."""
+    from shopvrb2.io.card import render_card
+
+    write_manifest(root, manifest)
+    atomic_write_text(root / CARD_PATH, render_card(manifest))
 
 
 def read_manifest(root: Path) -> Manifest:

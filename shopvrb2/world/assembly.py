@@ -109,10 +109,37 @@ def _robosuite_spec() -> mujoco.MjSpec:
     arena = TableArena(table_full_size=TABLE_SIZE, table_offset=(TABLE_CENTER_X, 0.0, TABLE_HEIGHT))
     xml = ManipulationTask(mujoco_arena=arena, mujoco_robots=[robot], mujoco_objects=[]).get_xml()
     spec = mujoco.MjSpec.from_string(xml)
+    for material in spec.materials:
+        if material.name == "table_ceramic":  # a darker table top than robosuite's white, so white objects stand out
+            material.rgba = [0.62, 0.58, 0.54, 1.0]
     root = spec.worldbody
     for element in [*root.bodies, *root.geoms, *root.lights, *root.cameras, *root.sites]:
         element.pos = [element.pos[0], element.pos[1], element.pos[2] - TABLE_HEIGHT]
     return spec
+
+
+def _simplify_robot_visuals(spec: mujoco.MjSpec, keep: float) -> None:
+    """Decimate the Panda's visual meshes to ``keep`` of their triangles (collision meshes are untouched).
+
+    The Panda's 322k visual vertices cost about 20 ms of every software-rasterised frame and most of the
+    render-context upload; at keep = 0.2 the arm looks the same at 640x480 (docs/performance.md).
+    """
+    import fast_simplification
+    import trimesh
+
+    visual = {g.meshname for g in spec.geoms if g.group == VISUAL_GROUP and g.type == mujoco.mjtGeom.mjGEOM_MESH}
+    for mesh in spec.meshes:
+        if mesh.name not in visual or not mesh.file.startswith("/"):
+            continue
+        loaded = trimesh.load(mesh.file, force="mesh")
+        loaded.merge_vertices(merge_tex=True, merge_norm=True)  # OBJ seams split vertices; decimation needs them joined
+        if len(loaded.faces) < 400:
+            continue
+        vertices, faces = fast_simplification.simplify(np.asarray(loaded.vertices, np.float32),
+                                                       np.asarray(loaded.faces, np.int32), target_reduction=1.0 - keep)
+        mesh.file = ""
+        mesh.uservert = np.asarray(vertices, np.float64).flatten().tolist()
+        mesh.userface = np.asarray(faces, np.int32).flatten().tolist()
 
 
 def _add_materials(spec: mujoco.MjSpec) -> None:
@@ -157,7 +184,7 @@ def _geoms_of_body(model: mujoco.MjModel, body: int) -> np.ndarray:
 
 @lru_cache(maxsize=4)
 def build_world(dataset: str = "shop-vrb2", copies: int = DEFAULT_COPIES, width: int = 640, height: int = 480,
-                msaa: int = 0, camera_pose: CameraPose = CameraPose()) -> World:
+                msaa: int = 0, camera_pose: CameraPose = CameraPose(), robot_detail: float = 0.2) -> World:
     """Build (once per process and settings) the world for an object set.
 
     Args:
@@ -166,9 +193,12 @@ def build_world(dataset: str = "shop-vrb2", copies: int = DEFAULT_COPIES, width:
         width, height: the largest image the renderer will be asked for (sets the offscreen buffer).
         msaa: offscreen multisampling (0 is about 2x faster on a software rasteriser).
         camera_pose: the scene camera.
+        robot_detail: share of the Panda's visual triangles kept (1.0 = robosuite's full meshes).
     """
     object_set = get_object_set(dataset)
     spec = _robosuite_spec()
+    if robot_detail < 1.0:
+        _simplify_robot_visuals(spec, robot_detail)
     spec.visual.global_.offwidth = max(width, 640)
     spec.visual.global_.offheight = max(height, 480)
     spec.visual.quality.offsamples = msaa

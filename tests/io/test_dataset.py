@@ -36,7 +36,7 @@ def test_torch_dataset_yields_tensors(small_dataset):
 
 def test_get_scene_finds_a_scene_by_global_index(small_dataset):
     assert get_scene(small_dataset, 11).split == "test"
-    with pytest.raises(InvalidInputError, match="holds scenes 0..11"):
+    with pytest.raises(InvalidInputError, match="holds 12 scenes"):
         get_scene(small_dataset, 99)
 
 
