@@ -54,6 +54,15 @@ class GenerateConfig(BaseModel):
     shard_size: int = Field(100, gt=0, le=2000, description="scenes per Parquet shard")
     scene: SceneSettings = SceneSettings()
 
+    @model_validator(mode="after")
+    def _shard_fits(self) -> GenerateConfig:
+        # PNG RGB + depth measure about 1.1 bytes per pixel; keep a shard well under the 500 MB HF guideline
+        estimate_mb = self.shard_size * self.scene.width * self.scene.height * 1.6 / 1e6
+        if estimate_mb > 500:
+            raise ValueError(f"shard_size {self.shard_size} at {self.scene.width}x{self.scene.height} would make "
+                             f"shards of about {estimate_mb:.0f} MB; use at most {int(self.shard_size * 500 / estimate_mb)}")
+        return self
+
     @field_validator("dataset")
     @classmethod
     def _known_dataset(cls, v: str) -> str:
