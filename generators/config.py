@@ -23,6 +23,7 @@ class SceneSettings(BaseModel):
     margin: float = Field(0.045, ge=0.0, description="minimum gap between object footprints, metres")
     min_weight_gap: float = Field(0.05, ge=0.0, lt=0.5, description="minimum relative weight difference in a scene")
     weight_jitter: float = Field(0.05, ge=0.0, lt=0.5, description="weights are nominal × scale × (1 ± jitter)")
+    stiffness_jitter: float = Field(0.2, ge=0.0, lt=0.9, description="stiffness = material nominal × (1 ± jitter)")
     min_pixels: int = Field(50, ge=1, description="every object must cover at least this many pixels")
     settle_s: float = Field(1.0, gt=0.0, description="most simulated seconds the objects may take to come to rest")
     max_retries: int = Field(50, ge=1, description="pose draws per object before the scene is re-sampled")
@@ -52,6 +53,8 @@ class GenerateConfig(BaseModel):
     seed: int = Field(0, ge=0)
     split_ratios: tuple[float, float, float] = (10.0, 1.0, 1.0)
     shard_size: int = Field(100, gt=0, le=2000, description="scenes per Parquet shard")
+    families: str = Field("all", description="task families: 'all' (the 10 of Table I), '+stiffness', or a comma list")
+    private_splits: tuple[str, ...] = Field(("test",), description="splits whose ground truth goes to private/")
     scene: SceneSettings = SceneSettings()
 
     @model_validator(mode="after")
@@ -62,6 +65,14 @@ class GenerateConfig(BaseModel):
             raise ValueError(f"shard_size {self.shard_size} at {self.scene.width}x{self.scene.height} would make "
                              f"shards of about {estimate_mb:.0f} MB; use at most {int(self.shard_size * 500 / estimate_mb)}")
         return self
+
+    @field_validator("families")
+    @classmethod
+    def _known_families(cls, v: str) -> str:
+        from shopvrb2.generators.templates import resolve_families
+
+        resolve_families(v)  # raises with the known names
+        return v
 
     @field_validator("dataset")
     @classmethod

@@ -16,12 +16,14 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 from shopvrb2.generators.config import SPLITS, GenerateConfig, SceneSettings
+from shopvrb2.generators.templates import resolve_families
 
 import shopvrb2
-from shopvrb2.io.layout import DATA_DIR, claim_output, shard_path
+from shopvrb2.io.layout import DATA_DIR, PRIVATE_DIR, claim_output, shard_path
 from shopvrb2.io.manifest import Manifest, ShardEntry, finish_dataset
 from shopvrb2.io.shards import sha256_file, write_shard
 from shopvrb2.parallel import make_executor
+from shopvrb2.records import GroundTruth, Scene
 
 
 @dataclass(frozen=True)
@@ -34,7 +36,15 @@ class ShardTask:
     count: int
     start: int
     stop: int
+    split_start: int  # first global index of the split: families cycle from there
     path: Path
+
+    @property
+    def private_path(self) -> Path | None:
+        """Where the withheld ground truth of this shard goes (None for public splits)."""
+        if self.split not in self.config.private_splits:
+            return None
+        return self.path.parent.parent / shard_path(Path(), self.split, self.index, self.count, private=True)
 
 
 @dataclass(frozen=True)
@@ -42,6 +52,7 @@ class ShardResult:
     task: ShardTask
     seconds: float
     attempts: list[int]
+    family_resamples: list[tuple[str, int]]
 
 
 @dataclass
@@ -54,6 +65,7 @@ class GenerationSummary:
     skipped: int = 0
     seconds: float = 0.0
     attempts: list[int] = field(default_factory=list)
+    family_resamples: list[tuple[str, int]] = field(default_factory=list)
 
     @property
     def scenes_per_second(self) -> float:
@@ -81,7 +93,7 @@ def plan(config: GenerateConfig, out: Path) -> list[ShardTask]:
         for i in range(count):
             lo = start + i * config.shard_size
             hi = min(lo + config.shard_size, start + n)
-            tasks.append(ShardTask(config, split, i, count, lo, hi, shard_path(out, split, i, count)))
+            tasks.append(ShardTask(config, split, i, count, lo, hi, start, shard_path(out, split, i, count)))
         start += n
     return tasks
 
@@ -106,9 +118,25 @@ def make_shard(task: ShardTask) -> ShardResult:
     """Generate and write one shard (runs in a worker; the world and renderer are reused per process)."""
     t0 = time.perf_counter()
     generator = _generator(task.config.dataset, task.config.scene)
-    scenes = [generator.make(i, task.config.seed, task.split) for i in range(task.start, task.stop)]
+    templates = resolve_families(task.config.families)
+    scenes = [generator.make(i, task.config.seed, task.split, templates[(i - task.split_start) % len(templates)])
+              for i in range(task.start, task.stop)]
+    if task.private_path is not None:  # written first: a public shard on disk implies its private one
+        write_shard(task.private_path, [ground_truth_of(s) for s in scenes], GroundTruth)
+        scenes = [withhold(s) for s in scenes]
     write_shard(task.path, scenes)
-    return ShardResult(task, time.perf_counter() - t0, [s.attempts for s in scenes])
+    return ShardResult(task, time.perf_counter() - t0, [s.attempts for s in scenes],
+                       [(s.family, s.instruction_resamples) for s in scenes])
+
+
+def ground_truth_of(scene: Scene) -> GroundTruth:
+    return GroundTruth(scene_id=scene.scene_id, family=scene.family, template_id=scene.template_id,
+                       program=scene.program, answer=scene.answer, goal=scene.goal, target=scene.target)
+
+
+def withhold(scene: Scene) -> Scene:
+    """The public copy of a scene whose task ground truth is kept private."""
+    return scene.model_copy(update={"program": [], "answer": [], "goal": "", "target": [], "ground_truth_withheld": True})
 
 
 def generate(config: GenerateConfig, out: Path, *, workers: int = 1, executor: str = "local",
@@ -126,7 +154,7 @@ def generate(config: GenerateConfig, out: Path, *, workers: int = 1, executor: s
     """
     out = Path(out)
     claim_output(out, config.recorded())
-    for stale in (out / DATA_DIR).glob(".*.tmp"):
+    for stale in [*(out / DATA_DIR).glob(".*.tmp"), *(out / PRIVATE_DIR).glob(".*.tmp")]:
         stale.unlink()  # a temp file left by a killed worker
     tasks = plan(config, out)
     todo = [t for t in tasks if not _shard_done(t)]
@@ -139,6 +167,7 @@ def generate(config: GenerateConfig, out: Path, *, workers: int = 1, executor: s
         for result in pool.map_unordered(make_shard, todo):
             summary.made += result.task.stop - result.task.start
             summary.attempts += result.attempts
+            summary.family_resamples += result.family_resamples
             if on_shard:
                 on_shard(result)
     summary.seconds = time.perf_counter() - t0
@@ -147,8 +176,12 @@ def generate(config: GenerateConfig, out: Path, *, workers: int = 1, executor: s
 
 
 def _finish(out: Path, config: GenerateConfig, tasks: list[ShardTask]) -> None:
-    shards = [ShardEntry(path=t.path.relative_to(out).as_posix(), split=t.split, rows=t.stop - t.start,
-                         first_index=t.start, sha256=sha256_file(t.path)) for t in tasks]
+    def entry(t: ShardTask, path: Path) -> ShardEntry:
+        return ShardEntry(path=path.relative_to(out).as_posix(), split=t.split, rows=t.stop - t.start,
+                          first_index=t.start, sha256=sha256_file(path))
+
     manifest = Manifest(shopvrb2_version=shopvrb2.__version__, dataset=config.dataset, seed=config.seed,
-                        settings=config.recorded(), counts=split_counts(config.scenes, config.split_ratios), shards=shards)
+                        settings=config.recorded(), counts=split_counts(config.scenes, config.split_ratios),
+                        shards=[entry(t, t.path) for t in tasks],
+                        private_shards=[entry(t, t.private_path) for t in tasks if t.private_path is not None])
     finish_dataset(out, manifest)

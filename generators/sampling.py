@@ -29,14 +29,18 @@ class ObjectDraw:
     material: str
     colour: str
     weight_g: float
+    stiffness: float  # N/m
 
 
-def sample_objects(object_set: ObjectSet, world: World, settings: SceneSettings, rng: np.random.Generator) -> list[ObjectDraw]:
-    """Draw 4–5 objects with the SHOP-VRB2 attribute rules (model uniform with replacement).
+def _with_hidden(draw: ObjectDraw, weight_g: float, stiffness: float) -> ObjectDraw:
+    return ObjectDraw(draw.spec, draw.slot, draw.size, draw.scale_factor, draw.material, draw.colour, weight_g, stiffness)
+
+
+def sample_objects(object_set: ObjectSet, world: World, count: int, rng: np.random.Generator) -> list[ObjectDraw]:
+    """Draw ``count`` objects with the SHOP-VRB2 attribute rules (model uniform with replacement).
 
     A variant is drawn again when the scene already uses every pooled copy of it.
     """
-    count = int(rng.integers(settings.min_objects, settings.max_objects + 1))
     used: dict[tuple[str, str], int] = {}
     draws: list[ObjectDraw] = []
     while len(draws) < count:
@@ -53,12 +57,13 @@ def sample_objects(object_set: ObjectSet, world: World, settings: SceneSettings,
             continue
         used[(spec.key, size)] = n_used + 1
         scale = object_set.scale_factor(spec, size)
-        draws.append(ObjectDraw(spec, copies[n_used], size, scale, appearance.material, colour, 0.0))
+        draws.append(ObjectDraw(spec, copies[n_used], size, scale, appearance.material, colour, 0.0, 0.0))
     return draws
 
 
-def sample_weights(draws: list[ObjectDraw], settings: SceneSettings, rng: np.random.Generator) -> list[ObjectDraw] | None:
-    """Weights = nominal × scale × (1 ± jitter), rounded to 0.1 g, pairwise at least ``min_weight_gap`` apart.
+def sample_hidden_properties(draws: list[ObjectDraw], settings: SceneSettings, rng: np.random.Generator) -> list[ObjectDraw] | None:
+    """Weights = nominal × scale × (1 ± jitter), rounded to 0.1 g, pairwise at least ``min_weight_gap`` apart;
+    stiffness = the material's × (1 ± ``stiffness_jitter``).
 
     Returns None when some object finds no admissible weight in 100 draws (the caller re-samples the scene).
     """
@@ -72,7 +77,9 @@ def sample_weights(draws: list[ObjectDraw], settings: SceneSettings, rng: np.ran
                 break
         else:
             return None
-    return [ObjectDraw(d.spec, d.slot, d.size, d.scale_factor, d.material, d.colour, w) for d, w in zip(draws, weights, strict=True)]
+    stiffness = [round(MATERIALS[d.material].stiffness * (1 + rng.uniform(-settings.stiffness_jitter, settings.stiffness_jitter)), 1)
+                 for d in draws]
+    return [_with_hidden(d, w, k) for d, w, k in zip(draws, weights, stiffness, strict=True)]
 
 
 def footprint(local_min: np.ndarray, local_max: np.ndarray, x: float, y: float, yaw: float, grow: float) -> np.ndarray:
@@ -136,7 +143,3 @@ def place(draws: list[ObjectDraw], world: World, settings: SceneSettings, rng: n
     if len(poses) >= 2 and (min(ys) >= 0 or max(ys) < 0):
         return None
     return poses
-
-
-def stiffness_of(material: str) -> float:
-    return MATERIALS[material].stiffness

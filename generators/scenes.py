@@ -13,10 +13,13 @@ import cv2
 import numpy as np
 from pycocotools import mask as mask_utils
 from shopvrb2.generators.config import SceneSettings
-from shopvrb2.generators.sampling import ObjectDraw, place, sample_objects, sample_weights, stiffness_of
+from shopvrb2.generators.instructions import Instruction, generate_instruction, valid_bindings
+from shopvrb2.generators.sampling import ObjectDraw, place, sample_hidden_properties, sample_objects
+from shopvrb2.generators.templates import Template
 
 from shopvrb2.catalog import rgba
 from shopvrb2.errors import PlacementError
+from shopvrb2.programs.executor import GraphObject, graph_from_scene
 from shopvrb2.records import Camera, Directions, EncodedImage, Relationships, RLEMask, Scene, SceneObject
 from shopvrb2.render import SceneRenderer
 from shopvrb2.world.assembly import World, build_world
@@ -24,6 +27,8 @@ from shopvrb2.world.staging import StagedObject, object_pose, settle, stage, wor
 
 MAX_DRIFT_M = 0.01  # an object that slides or tips further than this while settling re-samples the scene
 MAX_TILT_RAD = math.radians(5.0)
+PLACEMENTS_PER_OBJECT_SET = 10
+MAX_OBJECT_SETS = 2000  # object-set draws (cheap, no physics) to find one on which a family can be posed
 REST_SPEED = 0.005  # m/s: below this every object counts as settled
 
 
@@ -62,15 +67,25 @@ class SceneGenerator:
 
     # -- the pipeline -----------------------------------------------------------------------------
 
-    def make(self, index: int, seed: int, split: str) -> Scene:
-        """Generate scene ``index``; raises :class:`PlacementError` after ``max_attempts`` re-samples."""
+    def make(self, index: int, seed: int, split: str, template: Template | None = None) -> Scene:
+        """Generate scene ``index``, posing ``template``'s task on it when one is given.
+
+        The scene is sampled conditioned on the family: an object set on which the family cannot be posed
+        (no valid binding) is replaced, so every scene gets its instruction and no family is dropped.
+        Raises :class:`PlacementError` after ``max_attempts`` placements.
+        """
         s = self.settings
+        # The object count is drawn once, and a drawn object set gets several placements before it is
+        # replaced: re-sampling everything on every failure would bias scenes towards fewer, smaller objects.
+        count = int(scene_rng(seed, index, 0).integers(s.min_objects, s.max_objects + 1))
+        draws, resamples = None, 0
         for attempt in range(s.max_attempts):
-            rng = scene_rng(seed, index, attempt)
-            draws = sample_objects(self.world.object_set, self.world, s, rng)
-            draws = sample_weights(draws, s, rng)
-            if draws is None:
-                continue
+            rng = scene_rng(seed, index, attempt + 1)
+            if draws is None or attempt % PLACEMENTS_PER_OBJECT_SET == 0:
+                draws, rejected = self._draw_objects(count, template, rng)
+                resamples += rejected
+                if draws is None:
+                    continue
             poses = place(draws, self.world, s, rng)
             if poses is None or not self._settle(draws, poses):
                 continue
@@ -79,12 +94,32 @@ class SceneGenerator:
             visible = [int(np.count_nonzero(instance == d.slot)) for d in draws]
             if min(visible) < s.min_pixels:
                 continue
-            return self._record(index, seed, split, attempt + 1, draws, geoms, instance, visible)
+            scene = self._record(index, seed, split, attempt + 1, draws, geoms, instance, visible)
+            if template is None:
+                return scene
+            instruction = generate_instruction(template, graph_from_scene(scene), rng)
+            if instruction is None:  # a table-part family that the settled layout cannot pose
+                draws, resamples = None, resamples + 1
+                continue
+            return _with_instruction(scene, instruction, resamples)
         raise PlacementError(
-            f"scene {index}: no valid placement of {s.min_objects}-{s.max_objects} objects in {s.max_attempts} "
-            "attempts. Fixes: 1. widen --x-range/--y-range; 2. lower --margin or --min-weight-gap; "
-            "3. raise max_attempts"
+            f"scene {index}: no valid placement of {s.min_objects}-{s.max_objects} objects"
+            + (f" for family {template.family!r}" if template else "") + f" in {s.max_attempts} attempts. "
+            "Fixes: 1. widen --x-range/--y-range; 2. lower --margin or --min-weight-gap; 3. raise max_attempts"
         )
+
+    def _draw_objects(self, count: int, template: Template | None, rng: np.random.Generator):
+        """An object set (with weights) on which ``template`` can be posed, and how many sets were rejected.
+
+        Families without table parts are checked here, before any physics; the rest after settling.
+        """
+        for rejected in range(MAX_OBJECT_SETS):
+            draws = sample_hidden_properties(sample_objects(self.world.object_set, self.world, count, rng), self.settings, rng)
+            if draws is None:
+                continue
+            if template is None or template.uses_table_part or valid_bindings(template, _graph_of(draws)):
+                return draws, rejected
+        return None, MAX_OBJECT_SETS
 
     def _settle(self, draws: list[ObjectDraw], poses) -> bool:
         staged = [
@@ -153,7 +188,7 @@ class SceneGenerator:
             objects.append(SceneObject(
                 index=i, model=d.spec.key, name=d.spec.name, shape=d.spec.shape, size=d.size,
                 scale_factor=d.scale_factor, material=d.material, colour=d.colour, rgba=rgba(d.colour, d.material),
-                weight_g=d.weight_g, stiffness=stiffness_of(d.material), movability=d.spec.movability,
+                weight_g=d.weight_g, stiffness=d.stiffness, movability=d.spec.movability,
                 stackable=d.spec.flag("stackable"), stack_base=d.spec.flag("stack_base"),
                 pickupable=d.spec.flag("pickupable"), position=_vec(pos), orientation=_vec(quat), yaw_deg=round(yaw, 4),
                 bbox=_vec(bbox), aabb_min=_vec(lo), aabb_max=_vec(hi),
@@ -174,6 +209,20 @@ class SceneGenerator:
             image=EncodedImage(bytes=encode_png(rgb, s.png_compression), path=f"{scene_id}.png"),
             depth=EncodedImage(bytes=encode_png(depth_mm, s.png_compression), path=f"{scene_id}_depth.png"),
         )
+
+
+def _graph_of(draws: list[ObjectDraw]) -> list[GraphObject]:
+    """The ground-truth scene graph of drawn objects before placement (positions not yet known)."""
+    return [GraphObject(i, d.spec.name, d.colour, d.material, 0.0, d.spec.flag("stackable"), d.spec.flag("stack_base"),
+                        d.spec.flag("pickupable"), d.weight_g, d.stiffness) for i, d in enumerate(draws)]
+
+
+def _with_instruction(scene: Scene, instruction: Instruction, resamples: int) -> Scene:
+    return scene.model_copy(update={
+        "instruction": instruction.text, "family": instruction.family, "template_id": instruction.template_id,
+        "program": instruction.program, "answer": instruction.answer, "goal": instruction.goal,
+        "target": instruction.target, "instruction_resamples": resamples,
+    })
 
 
 def _vec(v) -> tuple[float, ...]:

@@ -53,6 +53,7 @@ GENERATE_EXAMPLES = """
   shopvrb2 generate                                 # the full 12000-scene benchmark (about 15 min on 2 cores)
   shopvrb2 generate --dataset ycb-vrb               # the 30 YCB-VRB scenes
   shopvrb2 generate --scenes 12000 --workers 8 --resolution 848x480
+  shopvrb2 generate --scenes 120 --families +stiffness --out stiff   # adds the stiffness families
 
 Rerun the same command after an interruption: finished shards are kept and the job resumes.
 """
@@ -69,6 +70,7 @@ def generate(
     split_ratios: Annotated[str | None, typer.Option(help="TRAIN:VAL:TEST proportions (default: 10:1:1; ycb-vrb: 0:0:1).")] = None,
     shard_size: Annotated[int, typer.Option(help="Scenes per Parquet shard.")] = 100,
     executor: Annotated[str, typer.Option(help="Where work runs: local (process pool).")] = "local",
+    families: Annotated[str, typer.Option(help="Task families: all (the 10 of Table I), +stiffness (adds the stiffness extension), or a comma list of names.")] = "all",
 ) -> None:
     """Generate scenes (sample, place, settle in MuJoCo, render RGB-D + masks) into Parquet splits."""
     from rich.progress import (
@@ -89,7 +91,7 @@ def generate(
     config = GenerateConfig(
         dataset=dataset, scenes=DEFAULT_SCENES[dataset] if scenes is None else scenes, seed=seed,
         split_ratios=_parse_ratios(split_ratios) if split_ratios else DEFAULT_SPLIT_RATIOS[dataset],
-        shard_size=shard_size, scene=SceneSettings(width=width, height=height),
+        shard_size=shard_size, families=families, scene=SceneSettings(width=width, height=height),
     )
     if workers is not None and workers < 0:
         raise typer.BadParameter(f"--workers must be >= 0, got {workers}")
@@ -129,6 +131,11 @@ def info(root: DirArg, format: FormatOpt = "human") -> None:
     console.print("objects per scene: " + ", ".join(f"{k}: {v}" for k, v in stats["objects_per_scene"].items())
                   + "   table halves: " + ", ".join(f"{k} {v}" for k, v in stats["table_halves"].items())
                   + f"   re-sampled: {stats['resampled_fraction']:.1%}")
+    console.print("[bold]families[/bold]: " + ", ".join(f"{k} {v}" for k, v in stats["families"].items()))
+    w, p = stats["instruction_words"], stats["program_nodes"]
+    if w:
+        console.print(f"instruction words: {w['min']}–{w['max']} (median {w['median']:g}); vocabulary {stats['vocabulary_size']} words"
+                      + (f"; program nodes: {p['min']}–{p['max']} (median {p['median']:g})" if p else ""))
     for attribute, counts in stats["attributes"].items():
         console.print(f"[bold]{attribute}[/bold]: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
     weights = Table(title="weights (g)")

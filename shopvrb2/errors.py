@@ -30,6 +30,10 @@ class CatalogError(ShopVRB2Error):
     """An object catalog entry is malformed."""
 
 
+class TemplateError(ShopVRB2Error):
+    """An instruction template file is malformed."""
+
+
 class PlacementError(ShopVRB2Error):
     """A scene could not be placed within its attempt budget (retryable with the next derived seed)."""
 

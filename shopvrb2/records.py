@@ -113,6 +113,35 @@ class Relationships(Record):
     behind: list[list[int]]
 
 
+class ProgramNode(Record):
+    """One CLEVR-IEP program step with its ground-truth output (string form ``type[value]``).
+
+    ``output`` holds object indices (filters, orders, actions; for ``stack`` the objects top first) and
+    ``values`` the measured quantities of a query node (grams for ``query_weight``).
+    """
+
+    type: str
+    inputs: list[int] = Field(default_factory=list)
+    value: str = ""
+    output: list[int] = Field(default_factory=list)
+    values: list[float] = Field(default_factory=list)
+
+    def __str__(self) -> str:
+        return f"{self.type}[{self.value}]" if self.value else self.type
+
+
+class GroundTruth(Record):
+    """The ground truth of one scene's task, kept in a private file for withheld splits."""
+
+    scene_id: str
+    family: str
+    template_id: str
+    program: list[ProgramNode]
+    answer: list[float] = Field(description="query answer: grams for weight queries, in object order")
+    goal: str = Field(description="final action: pick_up, move_to[left|right] or stack; empty for queries")
+    target: list[int] = Field(description="goal objects (for stack, top first)")
+
+
 class Scene(Record):
     """One generated scene: the settled initial state, its camera and its rendered observation."""
 
@@ -130,6 +159,15 @@ class Scene(Record):
     robot_mask: RLEMask
     image: Image
     depth: Image = Field(description="16-bit PNG, depth along the optical axis in millimetres (0 = no hit)")
+    instruction: str = Field("", description="the natural-language task ('' for a scene generated without one)")
+    family: str = Field("", description="task family (Table I of the CLIER paper), e.g. 'stack_weight'")
+    template_id: str = Field("", description="'<family>#<text variant>'")
+    program: list[ProgramNode] = Field(default_factory=list, description="ground-truth program with every node's output (empty if withheld)")
+    answer: list[float] = Field(default_factory=list, description="query answer (grams for weight queries); empty for actions or if withheld")
+    goal: str = Field("", description="final action goal: pick_up, move_to[left|right], stack; empty for queries")
+    target: list[int] = Field(default_factory=list, description="goal objects (stack: top first); empty for queries or if withheld")
+    ground_truth_withheld: bool = Field(False, description="program/answer/goal/target are in the private file instead")
+    instruction_resamples: int = Field(0, description="object sets rejected because the family could not be posed on them")
 
 
 # ----------------------------------------------------------------------------------------------------

@@ -3,7 +3,7 @@
 import datasets
 import pyarrow as pa
 
-from shopvrb2.io.shards import encode_shard, scene_schema
+from shopvrb2.io.shards import encode_shard, record_schema
 from shopvrb2.records import Scene, arrow_schema, field_table, hf_features
 
 
@@ -19,7 +19,7 @@ def test_hf_features_match_the_arrow_schema():
     features = datasets.Features.from_dict(hf_features(Scene))
     assert isinstance(features["image"], datasets.Image) and isinstance(features["depth"], datasets.Image)
     # datasets keeps metadata features only when their Arrow type equals the file's
-    restored = datasets.Features.from_arrow_schema(scene_schema())
+    restored = datasets.Features.from_arrow_schema(record_schema())
     assert isinstance(restored["image"], datasets.Image)
 
 

@@ -41,6 +41,11 @@ import shopvrb2
 scenes = shopvrb2.load("<this folder>", split="train")      # typed records
 ```
 
+Every scene carries one instruction with its CLEVR-IEP program (every node's ground-truth output), the
+answer (weight queries, grams) or the goal and its target objects. For the splits listed under
+`private` in the manifest (by default `test`) those four are withheld from `data/` and kept in `private/`,
+so the folder can be published without `private/` and still be scored by whoever holds it.
+
 | split | scenes |
 |---|---|
 {counts}

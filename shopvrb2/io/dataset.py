@@ -8,7 +8,7 @@ from typing import Literal
 from shopvrb2.errors import DatasetFileError, InvalidInputError
 from shopvrb2.io.manifest import read_manifest
 from shopvrb2.io.shards import read_shard, read_table
-from shopvrb2.records import Scene
+from shopvrb2.records import GroundTruth, Scene
 
 
 def shard_paths(root: Path | str, split: str) -> list[Path]:
@@ -44,6 +44,17 @@ def load(root: Path | str, split: str = "train", as_: Literal["records", "pandas
         frames = [read_table(path).to_pandas() for path in paths]
         return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
     raise InvalidInputError(f"as_ must be 'records' or 'pandas', got {as_!r}")
+
+
+def load_ground_truth(root: Path | str, split: str = "test") -> dict[str, GroundTruth]:
+    """The withheld task ground truth of ``split`` by scene id (from ``private/``; for scoring)."""
+    root = Path(root)
+    manifest = read_manifest(root)
+    paths = [root / s.path for s in manifest.private_shards if s.split == split]
+    if not paths:
+        raise DatasetFileError(f"{root}: no private ground truth for split {split!r} (it was generated public, "
+                               "or private/ was removed for release)")
+    return {gt.scene_id: gt for path in paths for gt in read_shard(path, GroundTruth)}
 
 
 class SceneDataset:

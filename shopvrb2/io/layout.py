@@ -8,7 +8,8 @@
       .shopvrb2-job.json                         the settings of the job that owns the folder (resume check)
       data/train-00000-of-00100.parquet          Parquet shards, Hugging Face naming
       data/val-00000-of-00010.parquet
-      data/test-00000-of-00010.parquet
+      data/test-00000-of-00010.parquet           (test ground truth withheld: program/answer/goal/target empty)
+      private/test-ground-truth-00000-of-00010.parquet   the withheld ground truth, for scoring; omit when publishing
 """
 
 from __future__ import annotations
@@ -25,12 +26,14 @@ CARD_PATH = "README.md"
 MANIFEST_PATH = "manifest.json"
 JOB_PATH = ".shopvrb2-job.json"
 DATA_DIR = "data"
+PRIVATE_DIR = "private"
 SHARD_PATTERN = "data/{split}-{index:05d}-of-{count:05d}.parquet"
+PRIVATE_PATTERN = "private/{split}-ground-truth-{index:05d}-of-{count:05d}.parquet"
 SPLIT_GLOB = "data/{split}-*.parquet"
 
 
-def shard_path(root: Path, split: str, index: int, count: int) -> Path:
-    return root / SHARD_PATTERN.format(split=split, index=index, count=count)
+def shard_path(root: Path, split: str, index: int, count: int, private: bool = False) -> Path:
+    return root / (PRIVATE_PATTERN if private else SHARD_PATTERN).format(split=split, index=index, count=count)
 
 
 def atomic_write_bytes(path: Path, payload: bytes) -> None:

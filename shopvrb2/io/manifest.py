@@ -31,6 +31,7 @@ class Manifest(BaseModel):
     settings: dict
     counts: dict[str, int]
     shards: list[ShardEntry]
+    private_shards: list[ShardEntry] = []
 
     @field_validator("counts")
     @classmethod

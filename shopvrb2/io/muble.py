@@ -102,6 +102,11 @@ class _SceneExtra(_Loose):
     seed: int
     attempts: int
     depth_filename: str | None = None
+    task: dict[str, Any] | None = None
+
+
+_TASK_FIELDS = ("instruction", "family", "template_id", "program", "answer", "goal", "target",
+                "ground_truth_withheld", "instruction_resamples")
 
 
 class _Scene(_Loose):
@@ -139,7 +144,8 @@ def scene_to_muble(scene: Scene) -> dict:
         "robot": {"mask": _mask_dict(scene.robot_mask)},
         "relationships": {k: getattr(scene.relationships, k) for k in _REL_KEYS},
         "shopvrb2": {"scene_id": scene.scene_id, "index": scene.index, "dataset": scene.dataset, "seed": scene.seed,
-                     "attempts": scene.attempts, "depth_filename": scene.depth.path},
+                     "attempts": scene.attempts, "depth_filename": scene.depth.path,
+                     "task": scene.model_dump(mode="json", include=set(_TASK_FIELDS))},
     }
 
 
@@ -209,6 +215,7 @@ def _to_scene(d: Any, where: str, dataset: str, image: bytes | None, depth: byte
             directions=m.directions, relationships=m.relationships, table_mask=m.table.mask, robot_mask=m.robot.mask,
             image=EncodedImage(bytes=image or b"", path=m.image_filename),
             depth=EncodedImage(bytes=depth or b"", path=(extra and extra.depth_filename) or f"{stem}_depth.png"),
+            **((extra and extra.task) or {}),
         )
     except ValidationError as exc:
         err = exc.errors()[0]

@@ -11,33 +11,34 @@ import pyarrow.parquet as pq
 
 from shopvrb2.errors import DatasetFileError
 from shopvrb2.io.layout import FORMAT_VERSION, atomic_write_bytes
-from shopvrb2.records import SCHEMA_VERSION, Scene, arrow_schema, hf_features
+from shopvrb2.records import SCHEMA_VERSION, Record, Scene, arrow_schema, hf_features
 
 ROW_GROUP_SIZE = 20  # scenes per row group: a reader can fetch a few scenes without the whole shard
 
 
-def scene_schema() -> pa.Schema:
-    """Arrow schema of a scene shard, carrying the shopvrb2 and Hugging Face metadata."""
+def record_schema(record: type[Record] = Scene) -> pa.Schema:
+    """Arrow schema of a shard of ``record`` rows, carrying the shopvrb2 and Hugging Face metadata."""
     metadata = {
-        b"shopvrb2": json.dumps({"format_version": FORMAT_VERSION, "schema_version": SCHEMA_VERSION, "record": "Scene"}).encode(),
-        b"huggingface": json.dumps({"info": {"features": hf_features(Scene)}}).encode(),
+        b"shopvrb2": json.dumps({"format_version": FORMAT_VERSION, "schema_version": SCHEMA_VERSION,
+                                 "record": record.__name__}).encode(),
+        b"huggingface": json.dumps({"info": {"features": hf_features(record)}}).encode(),
     }
-    return arrow_schema(Scene, metadata)
+    return arrow_schema(record, metadata)
 
 
-def encode_shard(scenes: list[Scene]) -> bytes:
-    """Parquet bytes of ``scenes`` (deterministic: same records → same bytes)."""
-    schema = scene_schema()
-    table = pa.Table.from_pylist([s.model_dump() for s in scenes], schema=schema)
+def encode_shard(records: list[Record], record: type[Record] = Scene) -> bytes:
+    """Parquet bytes of ``records`` (deterministic: same records → same bytes)."""
+    schema = record_schema(record)
+    table = pa.Table.from_pylist([r.model_dump() for r in records], schema=schema)
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink, row_group_size=ROW_GROUP_SIZE, compression="zstd", use_dictionary=True,
                    write_statistics=False)
     return sink.getvalue().to_pybytes()
 
 
-def write_shard(path: Path, scenes: list[Scene]) -> str:
+def write_shard(path: Path, records: list[Record], record: type[Record] = Scene) -> str:
     """Write a shard atomically; returns its sha256."""
-    payload = encode_shard(scenes)
+    payload = encode_shard(records, record)
     atomic_write_bytes(path, payload)
     return hashlib.sha256(payload).hexdigest()
 
@@ -59,9 +60,9 @@ def read_table(path: Path, columns: list[str] | None = None) -> pa.Table:
     return table
 
 
-def read_shard(path: Path) -> list[Scene]:
-    """Read a shard back into :class:`Scene` records."""
-    return [Scene.model_validate(row) for row in read_table(path).to_pylist()]
+def read_shard(path: Path, record: type[Record] = Scene) -> list:
+    """Read a shard back into records (:class:`Scene` by default)."""
+    return [record.model_validate(row) for row in read_table(path).to_pylist()]
 
 
 def sha256_file(path: Path) -> str:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from collections import Counter
 from pathlib import Path
 
@@ -21,12 +22,22 @@ def dataset_stats(root: Path | str) -> dict:
     per_scene: Counter = Counter()
     halves = Counter()
     attempts: list[int] = []
+    families: Counter = Counter()
+    lengths: list[int] = []
+    program_lengths: list[int] = []
+    vocabulary: set[str] = set()
     for split, n in manifest.counts.items():
         if n == 0:
             continue
         for path in shard_paths(root, split):
-            table = read_table(path, columns=["objects", "attempts"])
+            table = read_table(path, columns=["objects", "attempts", "instruction", "family", "program"])
             attempts += table.column("attempts").to_pylist()
+            families.update(table.column("family").to_pylist())
+            for text in table.column("instruction").to_pylist():
+                words = re.findall(r"[a-z0-9'-]+", text.lower())
+                lengths.append(len(words))
+                vocabulary.update(words)
+            program_lengths += [len(p) for p in table.column("program").to_pylist() if p]
             for objects in table.column("objects").to_pylist():
                 per_scene[len(objects)] += 1
                 for o in objects:
@@ -48,6 +59,16 @@ def dataset_stats(root: Path | str) -> dict:
         "objects_per_scene": dict(sorted(per_scene.items())),
         "table_halves": dict(halves),
         "resampled_fraction": sum(a > 1 for a in attempts) / max(1, len(attempts)),
+        "families": dict(sorted(families.items())),
+        "instruction_words": _spread(lengths),
+        "program_nodes": _spread(program_lengths),
+        "vocabulary_size": len(vocabulary),
         "attributes": {k: dict(c.most_common()) for k, c in attributes.items()},
         "weights_g": weight_table,
     }
+
+
+def _spread(values: list[int]) -> dict:
+    if not values:
+        return {}
+    return {"min": int(np.min(values)), "median": float(np.median(values)), "max": int(np.max(values))}
