@@ -8,6 +8,7 @@ and its re-samples from ``(index, attempt)``, so a scene does not depend on whic
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -19,7 +20,7 @@ from shopvrb2.generators.templates import Template
 
 from shopvrb2.catalog import rgba
 from shopvrb2.errors import PlacementError
-from shopvrb2.programs.executor import GraphObject, graph_from_scene
+from shopvrb2.programs.executor import GraphObject
 from shopvrb2.records import Camera, Directions, EncodedImage, Relationships, RLEMask, Scene, SceneObject
 from shopvrb2.render import SceneRenderer
 from shopvrb2.world.assembly import World, build_world
@@ -94,14 +95,16 @@ class SceneGenerator:
             visible = [int(np.count_nonzero(instance == d.slot)) for d in draws]
             if min(visible) < s.min_pixels:
                 continue
+            instruction = None
+            if template is not None:
+                settled = [replace(o, y=float(object_pose(self.world, self.data, d.slot)[0][1]))
+                           for o, d in zip(_graph_of(draws), draws, strict=True)]
+                instruction = generate_instruction(template, settled, rng)
+                if instruction is None:  # a table-part family that the settled layout cannot pose
+                    draws, resamples = None, resamples + 1
+                    continue
             scene = self._record(index, seed, split, attempt + 1, draws, geoms, instance, visible)
-            if template is None:
-                return scene
-            instruction = generate_instruction(template, graph_from_scene(scene), rng)
-            if instruction is None:  # a table-part family that the settled layout cannot pose
-                draws, resamples = None, resamples + 1
-                continue
-            return _with_instruction(scene, instruction, resamples)
+            return scene if instruction is None else _with_instruction(scene, instruction, resamples)
         raise PlacementError(
             f"scene {index}: no valid placement of {s.min_objects}-{s.max_objects} objects"
             + (f" for family {template.family!r}" if template else "") + f" in {s.max_attempts} attempts. "

@@ -71,6 +71,10 @@ def test_export_then_import_gives_an_equivalent_dataset(small_dataset, tmp_path)
     exported = run("export", str(small_dataset), "--split", "train", "--out", str(tmp_path / "muble"))
     assert exported.returncode == 0, exported.stderr
     assert (tmp_path / "muble" / "train_scenes.json").exists() and list((tmp_path / "muble" / "images").glob("*.png"))
+    import json
+
+    instructions = json.loads((tmp_path / "muble" / "train_instructions.json").read_text())["instructions"]
+    assert len(instructions) == 10 and {"type", "input", "input_value", "output"} <= set(instructions[0]["program"][0])
     imported = run("import", str(tmp_path / "muble" / "train_scenes.json"), "--out", str(tmp_path / "back"))
     assert imported.returncode == 0, imported.stderr
     assert shopvrb2.load(tmp_path / "back", "train") == shopvrb2.load(small_dataset, "train")

@@ -2,24 +2,31 @@
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
 import shopvrb2
 from shopvrb2.errors import DatasetFileError
 from shopvrb2.io.dataset import load
-from shopvrb2.io.layout import claim_output, shard_path
+from shopvrb2.io.layout import atomic_write_text, claim_output, shard_path
 from shopvrb2.io.manifest import Manifest, ShardEntry, finish_dataset
-from shopvrb2.io.muble import export_scenes, import_scenes
+from shopvrb2.io.muble import export_scenes, import_scenes, instructions_to_muble
 from shopvrb2.io.shards import write_shard
 
 _SPLIT_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 
 
 def export_muble(root: Path | str, split: str, out: Path | str) -> Path:
-    """Write one split as ``OUT/<split>_scenes.json`` plus ``OUT/images/``; returns the JSON path."""
+    """Write one split as ``OUT/<split>_scenes.json``, ``OUT/<split>_instructions.json`` and ``OUT/images/``.
+
+    Returns the scenes file. Withheld ground truth stays withheld (programs are empty in the export).
+    """
+    scenes = load(root, split)
     path = Path(out) / f"{split}_scenes.json"
-    export_scenes(load(root, split), path, split=split)
+    export_scenes(scenes, path, split=split)
+    atomic_write_text(path.with_name(f"{split}_instructions.json"),
+                      json.dumps(instructions_to_muble(scenes, split), indent=1) + "\n")
     return path
 
 

@@ -342,3 +342,33 @@ def _find_image(folder: Path, name: Any) -> bytes | None:
         if candidate.is_file():
             return candidate.read_bytes()
     return None
+
+
+_MUBLE_TASK = {"measure_weight_single": "measure_weight", "measure_weight_multi": "measure_weight",
+               "pick_up_weight": "pick_up", "move_single": "move", "remove": "move", "move_weight": "move",
+               "stack": "stack", "stack_weight": "stack", "stack_three": "stack", "stack_order": "stack"}
+
+
+def _muble_node(node) -> dict:
+    if node.type in ("query_weight", "query_stiffness"):
+        output: list = list(node.values)
+    elif node.type == "stack":
+        output = [list(node.output)]  # MuBlE's concatenated form: one list, top first
+    else:
+        output = list(node.output)
+    return {"type": node.type, "input": (node.inputs or None) if node.type != "scene" else None,
+            "input_value": node.value or None, "output": output}
+
+
+def instructions_to_muble(scenes: list[Scene], split: str) -> dict:
+    """The MuBlE instruction file ``{"info", "instructions"}`` (CLEVR-IEP nodes ``type/input/input_value/output``)."""
+    from shopvrb2 import __version__
+
+    instructions = [
+        {"split": s.split, "image_filename": s.image.path, "image_index": s.index, "instruction": s.instruction,
+         "program": [_muble_node(n) for n in s.program], "template_id": s.family,
+         "task_id": _MUBLE_TASK.get(s.family, s.family), "instruction_idx": k}
+        for k, s in enumerate(scenes) if s.instruction
+    ]
+    return {"info": {"date": None, "version": __version__, "split": split, "license": "CC-BY 4.0"},
+            "instructions": instructions}

@@ -70,3 +70,27 @@ def test_manifest_records_settings_counts_and_hashes(small_dataset):
     assert manifest.seed == SMALL.seed and manifest.counts == {"train": 10, "val": 1, "test": 1}
     assert manifest.settings == SMALL.recorded()
     assert len(manifest.shards) == 5 and all(len(s.sha256) == 64 for s in manifest.shards)
+
+
+def test_each_split_has_an_equal_share_of_the_families(small_scenes):
+    from shopvrb2.generators.templates import builtin_templates
+
+    train = [s for s in small_scenes if s.split == "train"]
+    assert sorted(s.family for s in train) == sorted(t.family for t in builtin_templates())
+    assert all(s.instruction and s.template_id.startswith(s.family + "#") for s in small_scenes)
+
+
+def test_the_test_split_withholds_its_ground_truth_in_a_private_file(small_dataset, small_scenes):
+    from shopvrb2.io.dataset import load_ground_truth
+    from shopvrb2.programs import execute, graph_from_scene
+
+    test = [s for s in small_scenes if s.split == "test"]
+    assert test and all(s.ground_truth_withheld and not s.program and not s.target for s in test)
+    truth = load_ground_truth(small_dataset, "test")
+    for scene in test:
+        gt = truth[scene.scene_id]
+        replay = execute(gt.program, graph_from_scene(scene))
+        assert replay.nodes == gt.program and (replay.goal, replay.target, replay.answer) == (gt.goal, gt.target, gt.answer)
+    train = [s for s in small_scenes if s.split == "train"]
+    assert all(s.program and not s.ground_truth_withheld for s in train)
+    assert read_manifest(small_dataset).private_shards
