@@ -86,3 +86,16 @@ def test_importing_a_broken_muble_file_is_one_line(tmp_path):
     out = run("import", str(bad), "--out", str(tmp_path / "x"))
     assert out.returncode == 2 and "scenes.json" in out.stderr and len(out.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "x").exists()
+
+
+def test_muble_instruction_files_round_trip(small_dataset, tmp_path):
+    import shopvrb2
+    from shopvrb2.io.convert import export_muble
+    from shopvrb2.io.muble import import_instructions
+
+    scenes_file = export_muble(small_dataset, "train", tmp_path)
+    tasks = import_instructions(scenes_file.with_name("train_instructions.json"))
+    for scene in shopvrb2.load(small_dataset, "train"):
+        task = tasks[scene.index]
+        assert task["program"] == scene.program and task["instruction"] == scene.instruction
+        assert (task["answer"], task["goal"], task["target"]) == (scene.answer, scene.goal, scene.target)

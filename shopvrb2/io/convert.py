@@ -11,7 +11,7 @@ from shopvrb2.errors import DatasetFileError
 from shopvrb2.io.dataset import load
 from shopvrb2.io.layout import atomic_write_text, claim_output, shard_path
 from shopvrb2.io.manifest import Manifest, ShardEntry, finish_dataset
-from shopvrb2.io.muble import export_scenes, import_scenes, instructions_to_muble
+from shopvrb2.io.muble import export_scenes, import_instructions, import_scenes, instructions_to_muble
 from shopvrb2.io.shards import write_shard
 
 _SPLIT_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
@@ -37,6 +37,10 @@ def import_muble(source: Path | str, out: Path | str, dataset: str = "shop-vrb2"
     """
     source, out = Path(source), Path(out)
     scenes = import_scenes(source, dataset=dataset)
+    beside = source.with_name(source.name.replace("_scenes.json", "_instructions.json"))
+    if source.is_file() and beside != source and beside.exists():  # MuBlE ships instructions in a sibling file
+        tasks = import_instructions(beside)
+        scenes = [s.model_copy(update=tasks[s.index]) if s.index in tasks and not s.instruction else s for s in scenes]
     by_split: dict[str, list] = {}
     for scene in sorted(scenes, key=lambda s: (s.split, s.index)):
         if not _SPLIT_NAME.match(scene.split):

@@ -18,6 +18,7 @@ from shopvrb2.records import (
     Camera,
     Directions,
     EncodedImage,
+    ProgramNode,
     Quat,
     Relationships,
     RLEMask,
@@ -372,3 +373,49 @@ def instructions_to_muble(scenes: list[Scene], split: str) -> dict:
     ]
     return {"info": {"date": None, "version": __version__, "split": split, "license": "CC-BY 4.0"},
             "instructions": instructions}
+
+
+def _node_from_muble(k: int, d: dict, previous: list[ProgramNode], where: str) -> ProgramNode:
+    from shopvrb2.programs.program import link_inputs
+
+    node_type, value, output = d.get("type"), d.get("input_value") or "", d.get("output") or []
+    if not isinstance(node_type, str):
+        raise DatasetFileError(f"{where}: program node {k}: missing field 'type'")
+    inputs = link_inputs([p.type for p in previous] + [node_type])[-1]
+    if node_type in ("query_weight", "query_stiffness"):
+        source = previous[inputs[0]].output if inputs else []
+        return ProgramNode(type=node_type, inputs=inputs, value=value, output=list(source), values=[float(v) for v in output])
+    if node_type == "stack":  # MuBlE writes one list per branch or the concatenated [[top, ..., bottom]]
+        output = [int(i) for branch in output for i in (branch if isinstance(branch, list) else [branch])]
+    return ProgramNode(type=node_type, inputs=inputs, value=str(value), output=[int(i) for i in output])
+
+
+def import_instructions(path: Path) -> dict[int, dict]:
+    """Read a MuBlE instruction file: image_index → the task fields of a :class:`Scene`
+    (instruction, family, program, answer, goal, target). Errors name the file, the instruction and the field."""
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+        items = doc["instructions"]
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError) as exc:
+        raise DatasetFileError(f"{path.name}: not a MuBlE instruction file ({type(exc).__name__}: {exc})") from None
+    tasks = {}
+    for k, item in enumerate(items):
+        where = f"{path.name}: instruction {k}"
+        try:
+            nodes: list[ProgramNode] = []
+            for j, node in enumerate(item["program"]):
+                nodes.append(_node_from_muble(j, node, nodes, where))
+            last = nodes[-1]
+            is_action = last.type in ("pick_up", "move_to", "stack")
+            tasks[int(item["image_index"])] = {
+                "instruction": str(item["instruction"]), "family": str(item["template_id"]),
+                "program": nodes, "answer": [] if is_action else list(last.values),
+                "goal": (f"{last.type}[{last.value}]" if last.value else last.type) if is_action else "",
+                "target": list(last.output) if is_action else [],
+            }
+        except KeyError as exc:
+            raise DatasetFileError(f"{where}: missing field {exc.args[0]!r}") from None
+        except (IndexError, TypeError, ValueError) as exc:
+            raise DatasetFileError(f"{where}: malformed program ({exc})") from None
+    return tasks

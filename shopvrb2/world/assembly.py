@@ -154,21 +154,24 @@ def _add_materials(spec: mujoco.MjSpec) -> None:
             )
 
 
-def _add_variant_body(spec: mujoco.MjSpec, name: str, shape: ShapeModel, friction: float, park) -> None:
+def _add_variant_body(spec: mujoco.MjSpec, name: str, variant: str, shape: ShapeModel, friction: float, park,
+                      meshes: set[str]) -> None:
+    """Add one pooled copy of a variant; its mesh assets are shared by all copies (``meshes`` = names added)."""
     body = spec.worldbody.add_body(name=name, pos=list(park), gravcomp=1.0)
     body.add_freejoint(name=f"{name}_joint")
     for i, part in enumerate(shape.visual):
-        mesh_name = f"{name}_vis{i}"
-        spec.add_mesh(name=mesh_name, uservert=part.vertices.flatten().tolist(), userface=part.faces.flatten().tolist())
+        mesh_name = f"{variant}_vis{i}"
+        if mesh_name not in meshes:
+            spec.add_mesh(name=mesh_name, uservert=part.vertices.flatten().tolist(), userface=part.faces.flatten().tolist())
+            meshes.add(mesh_name)
         material = f"mat_{part.tint.material}_{part.tint.colour}" if part.tint else "mat_plastic_white"
         body.add_geom(name=f"{name}_visual{i}_{'tint' if part.tint else 'body'}", type=mujoco.mjtGeom.mjGEOM_MESH,
                       meshname=mesh_name, material=material, group=HIDDEN_GROUP, contype=0, conaffinity=0, density=0)
-    meshes: set[str] = set()
     for i, part in enumerate(shape.collision):
         geom = body.add_geom(name=f"{name}_col{i}", group=COLLISION_GROUP, pos=list(part.pos), quat=list(part.quat),
                              contype=0, conaffinity=0, condim=4, friction=[friction, 0.005, 0.0001], density=1000)
         if part.kind == "mesh":
-            mesh_name = f"{name}_{part.mesh_key}"
+            mesh_name = f"{variant}_{part.mesh_key}"
             if mesh_name not in meshes:
                 spec.add_mesh(name=mesh_name, uservert=part.vertices.flatten().tolist())
                 meshes.add(mesh_name)
@@ -210,14 +213,15 @@ def build_world(dataset: str = "shop-vrb2", copies: int = DEFAULT_COPIES, width:
                               fovy=camera_pose.fovy_deg)
     spec.worldbody.add_light(name="key", pos=[1.6, -1.2, 2.2], dir=[-0.55, 0.45, -0.7], diffuse=[0.45] * 3,
                              specular=[0.3] * 3, castshadow=False)
-    names, parks = [], []
+    names, parks, meshes = [], [], set()
     for spec_obj, size in object_set.variants():
         shape = object_set.shape_of(spec_obj, size)
         for _ in range(copies):
             i = len(names)
             park = np.array([-4.0 - 0.6 * (i % 12), -4.0 - 0.6 * (i // 12), 3.0])
             name = f"pool{i:03d}_{spec_obj.key}_{size.replace('-', '_')}"
-            _add_variant_body(spec, name, shape, MATERIALS[spec_obj.material].friction, park)
+            variant = f"{spec_obj.key}_{size.replace('-', '_')}"
+            _add_variant_body(spec, name, variant, shape, MATERIALS[spec_obj.material].friction, park, meshes)
             names.append((spec_obj, size, shape, name))
             parks.append(park)
     model = spec.compile()

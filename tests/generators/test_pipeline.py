@@ -94,3 +94,11 @@ def test_the_test_split_withholds_its_ground_truth_in_a_private_file(small_datas
     train = [s for s in small_scenes if s.split == "train"]
     assert all(s.program and not s.ground_truth_withheld for s in train)
     assert read_manifest(small_dataset).private_shards
+
+
+def test_splits_are_disjoint(small_scenes):
+    by_split = {}
+    for s in small_scenes:
+        by_split.setdefault(s.split, set()).add(s.index)
+    assert sum(len(v) for v in by_split.values()) == len({s.index for s in small_scenes}) == len(small_scenes)
+    assert len({s.scene_id for s in small_scenes}) == len(small_scenes)
