@@ -9,10 +9,11 @@ setup:
 	@scripts/setup.sh
 
 demo: setup
-	rm -rf $(DEMO)
+	rm -rf $(DEMO) $(DEMO)-scene_*.png
 	.venv/bin/shopvrb2 generate --scenes 24 --workers 2 --shard-size 8 --out $(DEMO)
 	.venv/bin/shopvrb2 info $(DEMO)
-	.venv/bin/shopvrb2 show $(DEMO) --scene 0 --out $(DEMO)/scene_0.png
+	.venv/bin/shopvrb2 show $(DEMO) --scene 0 --out $(DEMO)-scene_0.png
+	.venv/bin/shopvrb2 show $(DEMO) --scene 8 --out $(DEMO)-scene_8.png
 
 test: setup
 	.venv/bin/python -m pytest -q

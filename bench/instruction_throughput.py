@@ -13,13 +13,13 @@ import statistics
 import time
 
 import numpy as np
+
+import shopvrb2  # noqa: F401
 from shopvrb2.generators.config import SceneSettings
 from shopvrb2.generators.instructions import generate_instruction, valid_bindings
 from shopvrb2.generators.sampling import sample_hidden_properties, sample_objects
 from shopvrb2.generators.scenes import _graph_of
 from shopvrb2.generators.templates import resolve_families
-
-import shopvrb2  # noqa: F401
 from shopvrb2.world.assembly import build_world
 
 

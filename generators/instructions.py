@@ -13,6 +13,7 @@ import re
 from dataclasses import dataclass
 
 import numpy as np
+
 from shopvrb2.generators.language import (
     noun_phrase,
     realise,
@@ -21,7 +22,6 @@ from shopvrb2.generators.language import (
     word_count,
 )
 from shopvrb2.generators.templates import PARAM_VALUES, Template
-
 from shopvrb2.programs.executor import ExecutionResult, GraphObject, Status, execute
 from shopvrb2.programs.program import ProgramNode, link_inputs
 

@@ -15,10 +15,10 @@ from functools import lru_cache
 from pathlib import Path
 
 import pyarrow.parquet as pq
-from shopvrb2.generators.config import SPLITS, GenerateConfig, SceneSettings
-from shopvrb2.generators.templates import resolve_families
 
 import shopvrb2
+from shopvrb2.generators.config import SPLITS, GenerateConfig, SceneSettings
+from shopvrb2.generators.templates import resolve_families
 from shopvrb2.io.layout import DATA_DIR, PRIVATE_DIR, claim_output, shard_path
 from shopvrb2.io.manifest import Manifest, ShardEntry, finish_dataset
 from shopvrb2.io.shards import sha256_file, write_shard
@@ -52,7 +52,6 @@ class ShardResult:
     task: ShardTask
     seconds: float
     attempts: list[int]
-    family_resamples: list[tuple[str, int]]
 
 
 @dataclass
@@ -65,7 +64,6 @@ class GenerationSummary:
     skipped: int = 0
     seconds: float = 0.0
     attempts: list[int] = field(default_factory=list)
-    family_resamples: list[tuple[str, int]] = field(default_factory=list)
 
     @property
     def scenes_per_second(self) -> float:
@@ -125,8 +123,7 @@ def make_shard(task: ShardTask) -> ShardResult:
         write_shard(task.private_path, [ground_truth_of(s) for s in scenes], GroundTruth)
         scenes = [withhold(s) for s in scenes]
     write_shard(task.path, scenes)
-    return ShardResult(task, time.perf_counter() - t0, [s.attempts for s in scenes],
-                       [(s.family, s.instruction_resamples) for s in scenes])
+    return ShardResult(task, time.perf_counter() - t0, [s.attempts for s in scenes])
 
 
 def ground_truth_of(scene: Scene) -> GroundTruth:
@@ -167,7 +164,6 @@ def generate(config: GenerateConfig, out: Path, *, workers: int = 1, executor: s
         for result in pool.map_unordered(make_shard, todo):
             summary.made += result.task.stop - result.task.start
             summary.attempts += result.attempts
-            summary.family_resamples += result.family_resamples
             if on_shard:
                 on_shard(result)
     summary.seconds = time.perf_counter() - t0

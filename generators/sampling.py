@@ -9,9 +9,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from shopvrb2.generators.config import SceneSettings
 
 from shopvrb2.catalog import MATERIALS, PALETTE, PALETTE_COLOUR, ObjectSet, ObjectSpec
+from shopvrb2.generators.config import SceneSettings
 from shopvrb2.world.assembly import TABLE_CENTER_X, TABLE_SIZE, World
 
 ROBOT_BASE_RADIUS = 0.12  # keep-out disc around the robot base (link0 radius ≈ 0.1 m)

@@ -13,13 +13,13 @@ from dataclasses import replace
 import cv2
 import numpy as np
 from pycocotools import mask as mask_utils
+
+from shopvrb2.catalog import rgba
+from shopvrb2.errors import PlacementError
 from shopvrb2.generators.config import SceneSettings
 from shopvrb2.generators.instructions import Instruction, generate_instruction, valid_bindings
 from shopvrb2.generators.sampling import ObjectDraw, place, sample_hidden_properties, sample_objects
 from shopvrb2.generators.templates import Template
-
-from shopvrb2.catalog import rgba
-from shopvrb2.errors import PlacementError
 from shopvrb2.programs.executor import GraphObject
 from shopvrb2.records import Camera, Directions, EncodedImage, Relationships, RLEMask, Scene, SceneObject
 from shopvrb2.render import SceneRenderer
@@ -122,7 +122,10 @@ class SceneGenerator:
                 continue
             if template is None or template.uses_table_part or valid_bindings(template, _graph_of(draws)):
                 return draws, rejected
-        return None, MAX_OBJECT_SETS
+        raise PlacementError(
+            f"family {template.family!r} could not be posed on any of {MAX_OBJECT_SETS} object sets drawn from "
+            f"the {self.dataset} catalog; check the template's constraints against the catalog's flags and attributes"
+        )
 
     def _settle(self, draws: list[ObjectDraw], poses) -> bool:
         staged = [

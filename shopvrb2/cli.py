@@ -132,6 +132,8 @@ def info(root: DirArg, format: FormatOpt = "human") -> None:
                   + "   table halves: " + ", ".join(f"{k} {v}" for k, v in stats["table_halves"].items())
                   + f"   re-sampled: {stats['resampled_fraction']:.1%}")
     console.print("[bold]families[/bold]: " + ", ".join(f"{k} {v}" for k, v in stats["families"].items()))
+    console.print("object set re-drawn for the family: " + ", ".join(
+        f"{k} {v:.0%}" for k, v in stats["family_resampled_fraction"].items()))
     w, p = stats["instruction_words"], stats["program_nodes"]
     if w:
         console.print(f"instruction words: {w['min']}–{w['max']} (median {w['median']:g}); vocabulary {stats['vocabulary_size']} words"
@@ -160,6 +162,12 @@ def show(
     out = out or Path(f"scene_{scene}.png")
     write_png(out, draw_scene(record))
     console.print(f"{record.scene_id}: {len(record.objects)} objects → {out}")
+    if record.instruction:
+        truth = "ground truth withheld (private/)" if record.ground_truth_withheld else (
+            f"answer {record.answer} g" if record.answer else f"goal {record.goal} {record.target}")
+        console.print(f"[{record.family}] {record.instruction}  →  {truth}", highlight=False)
+        if record.program:
+            console.print("program: " + " → ".join(str(n) for n in record.program), highlight=False)
 
 
 @app.command()

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import pytest
-from shopvrb2.generators.config import GenerateConfig
-from shopvrb2.generators.pipeline import generate
 
 import shopvrb2  # noqa: F401  (headless GL before mujoco loads)
+from shopvrb2.generators.config import GenerateConfig
+from shopvrb2.generators.pipeline import generate
 
 SMALL = GenerateConfig(scenes=12, seed=7, shard_size=4)
 

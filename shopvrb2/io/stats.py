@@ -23,6 +23,7 @@ def dataset_stats(root: Path | str) -> dict:
     halves = Counter()
     attempts: list[int] = []
     families: Counter = Counter()
+    family_resampled: Counter = Counter()
     lengths: list[int] = []
     program_lengths: list[int] = []
     vocabulary: set[str] = set()
@@ -30,9 +31,13 @@ def dataset_stats(root: Path | str) -> dict:
         if n == 0:
             continue
         for path in shard_paths(root, split):
-            table = read_table(path, columns=["objects", "attempts", "instruction", "family", "program"])
+            table = read_table(path, columns=["objects", "attempts", "instruction", "family", "program",
+                                              "instruction_resamples"])
             attempts += table.column("attempts").to_pylist()
             families.update(table.column("family").to_pylist())
+            for family, resamples in zip(table.column("family").to_pylist(),
+                                         table.column("instruction_resamples").to_pylist(), strict=True):
+                family_resampled[family] += resamples > 0
             for text in table.column("instruction").to_pylist():
                 words = re.findall(r"[a-z0-9'-]+", text.lower())
                 lengths.append(len(words))
@@ -60,6 +65,7 @@ def dataset_stats(root: Path | str) -> dict:
         "table_halves": dict(halves),
         "resampled_fraction": sum(a > 1 for a in attempts) / max(1, len(attempts)),
         "families": dict(sorted(families.items())),
+        "family_resampled_fraction": {f: family_resampled[f] / n for f, n in sorted(families.items())},
         "instruction_words": _spread(lengths),
         "program_nodes": _spread(program_lengths),
         "vocabulary_size": len(vocabulary),

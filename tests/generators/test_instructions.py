@@ -4,12 +4,12 @@ import collections
 
 import numpy as np
 import pytest
+
+from shopvrb2.errors import TemplateError
 from shopvrb2.generators.config import SceneSettings
 from shopvrb2.generators.instructions import MAX_WORDS, MIN_WORDS, generate_instruction
 from shopvrb2.generators.language import matches, word_count
 from shopvrb2.generators.templates import builtin_templates, load_template, resolve_families
-
-from shopvrb2.errors import TemplateError
 from shopvrb2.programs import GraphObject, execute, nodes_from_strings, nodes_to_strings
 
 TEMPLATES = builtin_templates()
@@ -19,7 +19,6 @@ SETTINGS = SceneSettings()
 def random_graphs(n: int, seed: int = 0) -> list[list[GraphObject]]:
     """Scene graphs drawn with the scene generator's attribute rules (positions uniform, no physics)."""
     from shopvrb2.generators.sampling import sample_hidden_properties, sample_objects
-
     from shopvrb2.world.assembly import build_world
 
     world = build_world("shop-vrb2")

@@ -8,9 +8,9 @@ import time
 from pathlib import Path
 
 from conftest import SMALL
+
 from shopvrb2.generators.config import GenerateConfig
 from shopvrb2.generators.pipeline import generate, plan, split_counts
-
 from shopvrb2.io.manifest import read_manifest
 
 

@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 from pycocotools import mask as mask_utils
+
+from shopvrb2.catalog import get_object_set
 from shopvrb2.generators.config import SceneSettings
 from shopvrb2.generators.sampling import footprint, rectangles_overlap
 from shopvrb2.generators.scenes import SceneGenerator, scene_rng
-
-from shopvrb2.catalog import get_object_set
 from shopvrb2.world.staging import StagedObject, stage
 
 SETTINGS = SceneSettings()
