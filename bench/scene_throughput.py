@@ -113,6 +113,20 @@ def end_to_end(n: int, workers: int) -> float:
         shutil.rmtree(out)
 
 
+def steal_fraction(fn):
+    """Run ``fn`` and return (its result, the share of CPU time the hypervisor stole meanwhile).
+
+    On a shared VM a high steal share (the ``st`` column of vmstat) makes every timing here meaningless."""
+    def read():
+        fields = [int(v) for v in open("/proc/stat").readline().split()[1:]]
+        return fields[7], sum(fields)
+
+    s0, t0 = read()
+    result = fn()
+    s1, t1 = read()
+    return result, (s1 - s0) / max(1, t1 - t0)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", type=int, default=60, help="scenes per end-to-end run")
@@ -120,12 +134,16 @@ def main() -> None:
     parser.add_argument("--json", type=Path, default=None, help="also write the figures here")
     args = parser.parse_args()
     results = {"machine": f"{os.cpu_count()} cores", "shopvrb2": shopvrb2.__version__}
-    results.update(world_and_render(args.repeats))
-    results.update(physics_ratio(args.repeats))
-    results.update(per_scene(args.scenes))
-    for workers in (1, 2):
-        rates = [end_to_end(args.scenes, workers) for _ in range(args.repeats)]
-        results[f"scenes_per_s_{workers}_workers"] = statistics.median(rates)
+
+    def run_all():
+        results.update(world_and_render(args.repeats))
+        results.update(physics_ratio(args.repeats))
+        results.update(per_scene(args.scenes))
+        for workers in (1, 2):
+            rates = [end_to_end(args.scenes, workers) for _ in range(args.repeats)]
+            results[f"scenes_per_s_{workers}_workers"] = statistics.median(rates)
+
+    _, results["cpu_steal_fraction"] = steal_fraction(run_all)
     results["projected_12000_min_2_workers"] = 12000 / results["scenes_per_s_2_workers"] / 60
     print(json.dumps(results, indent=2))
     if args.json:
