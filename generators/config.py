@@ -27,7 +27,7 @@ class SceneSettings(BaseModel):
     min_pixels: int = Field(50, ge=1, description="every object must cover at least this many pixels")
     settle_s: float = Field(1.0, gt=0.0, description="most simulated seconds the objects may take to come to rest")
     max_retries: int = Field(50, ge=1, description="pose draws per object before the scene is re-sampled")
-    max_attempts: int = Field(200, ge=1, description="scene re-samples before giving up with PlacementError")
+    max_attempts: int = Field(200, ge=1, description="placements tried before giving up with PlacementError")
     width: int = Field(640, ge=64, le=1920)
     height: int = Field(480, ge=48, le=1080)
     png_compression: int = Field(1, ge=0, le=9)

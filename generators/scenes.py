@@ -85,8 +85,6 @@ class SceneGenerator:
             if draws is None or attempt % PLACEMENTS_PER_OBJECT_SET == 0:
                 draws, rejected = self._draw_objects(count, template, rng)
                 resamples += rejected
-                if draws is None:
-                    continue
             poses = place(draws, self.world, s, rng)
             if poses is None or not self._settle(draws, poses):
                 continue
@@ -122,9 +120,10 @@ class SceneGenerator:
                 continue
             if template is None or template.uses_table_part or valid_bindings(template, _graph_of(draws)):
                 return draws, rejected
+        what = f"family {template.family!r} could not be posed on" if template else "no admissible weights for"
         raise PlacementError(
-            f"family {template.family!r} could not be posed on any of {MAX_OBJECT_SETS} object sets drawn from "
-            f"the {self.dataset} catalog; check the template's constraints against the catalog's flags and attributes"
+            f"{what} any of {MAX_OBJECT_SETS} object sets of {count} drawn from the {self.dataset} catalog; "
+            "check the template's constraints against the catalog's flags, or lower --min-weight-gap"
         )
 
     def _settle(self, draws: list[ObjectDraw], poses) -> bool:

@@ -15,6 +15,7 @@ from shopvrb2.world.staging import StagedObject, stage
 SETTINGS = SceneSettings()
 
 
+
 @pytest.fixture(scope="module")
 def generator():
     gen = SceneGenerator("shop-vrb2", SETTINGS)
@@ -118,12 +119,14 @@ def test_scene_rng_depends_only_on_seed_index_and_attempt():
     assert scene_rng(1, 2, 0).random() == scene_rng(1, 2, 0).random() != scene_rng(1, 3, 0).random()
 
 
-def test_a_resolution_for_mubles_parity_renders(tmp_path):
-    settings = SceneSettings(width=848, height=480)
-    gen = SceneGenerator("ycb-vrb", settings)
+def test_ycb_vrb_poses_every_family_at_mubles_resolution():
+    from shopvrb2.generators.templates import builtin_templates
+
+    gen = SceneGenerator("ycb-vrb", SceneSettings(width=848, height=480))
     try:
-        scene = gen.make(0, seed=0, split="test")
+        scenes = [gen.make(i, seed=0, split="test", template=t) for i, t in enumerate(builtin_templates())]
     finally:
         gen.close()
-    assert scene.camera.width == 848 and scene.objects[0].mask.size == (480, 848)
-    assert {o.model for o in scene.objects} <= set(get_object_set("ycb-vrb").by_key)
+    assert [s.family for s in scenes] == [t.family for t in builtin_templates()]
+    assert scenes[0].camera.width == 848 and scenes[0].objects[0].mask.size == (480, 848)
+    assert all({o.model for o in s.objects} <= set(get_object_set("ycb-vrb").by_key) for s in scenes)
