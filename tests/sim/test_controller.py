@@ -1,0 +1,48 @@
+"""The operational-space controller on the pooled world: reaches and holds poses on raw MuJoCo."""
+
+import numpy as np
+import pytest
+
+from shopvrb2.sim import OperationalSpaceController
+from shopvrb2.world.assembly import build_world
+from shopvrb2.world.staging import StagedObject, stage
+
+
+@pytest.fixture()
+def setup():
+    world = build_world("shop-vrb2")
+    data = world.new_data()
+    can = world.slots_by_variant[("soda_can", "medium-sized")][0]
+    stage(world, data, [StagedObject(can, "metal", "red", 0.12, (0.5, 0.15, 0.0005), 0.0)])
+    return world, data, OperationalSpaceController(world)
+
+
+def _angle_deg(a, b):
+    return np.degrees(np.arccos(np.clip((np.trace(a.T @ b) - 1) / 2, -1, 1)))
+
+
+@pytest.mark.parametrize("recompute_every", [1, 5])
+def test_reaches_a_target_pose(setup, recompute_every):
+    world, data, controller = setup
+    start, rotation = controller.site_pose(data)
+    target = start + np.array([0.10, -0.10, -0.15])
+    controller.step(data, target, rotation, control_steps=40, recompute_every=recompute_every)  # 2 s
+    position, now = controller.site_pose(data)
+    assert np.linalg.norm(position - target) < 0.002
+    assert _angle_deg(now, rotation) < 1.0
+
+
+def test_holds_its_pose(setup):
+    world, data, controller = setup
+    start, rotation = controller.site_pose(data)
+    controller.step(data, start, rotation, control_steps=20)
+    assert np.linalg.norm(controller.site_pose(data)[0] - start) < 0.001
+
+
+def test_turns_the_gripper_about_the_vertical(setup):
+    world, data, controller = setup
+    start, rotation = controller.site_pose(data)
+    c, s = np.cos(np.radians(60)), np.sin(np.radians(60))
+    turned = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) @ rotation
+    controller.step(data, start, turned, control_steps=40)
+    assert _angle_deg(controller.site_pose(data)[1], turned) < 1.5
