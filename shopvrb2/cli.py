@@ -165,9 +165,9 @@ def show(
     if record.instruction:
         truth = "ground truth withheld (private/)" if record.ground_truth_withheld else (
             f"answer {record.answer} g" if record.answer else f"goal {record.goal} {record.target}")
-        console.print(f"[{record.family}] {record.instruction}  →  {truth}", highlight=False)
+        console.print(f"[{record.family}] {record.instruction}  →  {truth}", highlight=False, markup=False)
         if record.program:
-            console.print("program: " + " → ".join(str(n) for n in record.program), highlight=False)
+            console.print("program: " + " → ".join(str(n) for n in record.program), highlight=False, markup=False)
 
 
 @app.command()

@@ -51,6 +51,7 @@ def test_info_and_show(small_dataset, tmp_path):
     png = tmp_path / "k.png"
     shown = run("show", str(small_dataset), "--scene", "2", "--out", str(png))
     assert shown.returncode == 0 and png.read_bytes()[:4] == b"\x89PNG"
+    assert "program: scene → filter_" in shown.stdout.replace("\n", " ") and "[" in shown.stdout  # values shown
 
 
 def test_doctor_renders_a_frame(tmp_path):
