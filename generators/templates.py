@@ -19,10 +19,8 @@ from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
 from shopvrb2.errors import InvalidInputError, TemplateError
 from shopvrb2.programs.program import check_node
 
-PARAM_TYPES = ("object", "table_part", "weight_specifier", "stiffness_specifier")
 PARAM_VALUES = {"table_part": ("left", "right"), "weight_specifier": ("lightest", "heaviest"),
                 "stiffness_specifier": ("softest", "hardest")}
-FLAGS = ("stackable", "stack_base", "pickupable")
 _TOKEN = re.compile(r"^(?:filter:(?P<filter>[A-Z][A-Z0-9]*)|(?P<type>[a-z_]+)(?:\[(?P<value>[^\]]+)\])?)$")
 _SLOT = re.compile(r"<([A-Z][A-Z0-9]*)>")
 

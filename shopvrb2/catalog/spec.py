@@ -16,7 +16,6 @@ from shopvrb2.errors import CatalogError
 from shopvrb2.registry import Registry
 
 SIZE_NAMES = ("large", "medium-sized", "small")
-FLAGS = ("stackable", "stack_base", "pickupable")
 
 
 class Appearance(BaseModel):

@@ -27,8 +27,6 @@ FUNCTIONS: dict[str, tuple[str, ...] | None] = {
     "move_to": ("left", "right"),
     "stack": None,
 }
-ACTIONS = ("pick_up", "move_to", "stack")
-QUERIES = ("query_weight", "query_stiffness")
 _STRING = re.compile(r"^(?P<type>[a-z_]+)(\[(?P<value>[^\[\]]+)\])?$")
 
 

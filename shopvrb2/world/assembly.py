@@ -54,7 +54,6 @@ class Slot:
     base_mass: float
     base_inertia: np.ndarray
     vertices: np.ndarray  # local visual vertices, for world bounding boxes
-    park: np.ndarray  # parking position (out of view, no contacts)
 
 
 @dataclass
@@ -213,7 +212,7 @@ def build_world(dataset: str = "shop-vrb2", copies: int = DEFAULT_COPIES, width:
                               fovy=camera_pose.fovy_deg)
     spec.worldbody.add_light(name="key", pos=[1.6, -1.2, 2.2], dir=[-0.55, 0.45, -0.7], diffuse=[0.45] * 3,
                              specular=[0.3] * 3, castshadow=False)
-    names, parks, meshes = [], [], set()
+    names, meshes = [], set()
     for spec_obj, size in object_set.variants():
         shape = object_set.shape_of(spec_obj, size)
         for _ in range(copies):
@@ -223,15 +222,14 @@ def build_world(dataset: str = "shop-vrb2", copies: int = DEFAULT_COPIES, width:
             variant = f"{spec_obj.key}_{size.replace('-', '_')}"
             _add_variant_body(spec, name, variant, shape, MATERIALS[spec_obj.material].friction, park, meshes)
             names.append((spec_obj, size, shape, name))
-            parks.append(park)
     model = spec.compile()
-    return _index_world(object_set, model, names, parks, camera_pose)
+    return _index_world(object_set, model, names, camera_pose)
 
 
-def _index_world(object_set, model, names, parks, camera_pose) -> World:
+def _index_world(object_set, model, names, camera_pose) -> World:
     slots, by_variant = [], {}
     geom_instance = np.full(model.ngeom, -1, dtype=np.int32)
-    for i, ((spec_obj, size, shape, name), park) in enumerate(zip(names, parks, strict=True)):
+    for i, (spec_obj, size, shape, name) in enumerate(names):
         body = model.body(name).id
         joint = model.body_jntadr[body]
         geoms = _geoms_of_body(model, body)
@@ -241,7 +239,7 @@ def _index_world(object_set, model, names, parks, camera_pose) -> World:
         vertices = np.vstack([p.vertices for p in shape.visual])
         slots.append(Slot(spec_obj.key, size, body, int(model.jnt_qposadr[joint]), int(model.jnt_dofadr[joint]),
                           visual, tinted, collision, float(model.body_mass[body]), model.body_inertia[body].copy(),
-                          vertices, park))
+                          vertices))
         by_variant.setdefault((spec_obj.key, size), []).append(i)
         geom_instance[geoms] = i
     robot_bodies = [b for b in range(model.nbody) if model.body(b).name.startswith(("robot0_", "gripper0_"))]

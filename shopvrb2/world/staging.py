@@ -43,9 +43,7 @@ def stage(world: World, data: mujoco.MjData, objects: list[StagedObject]) -> Non
     wanted = [o.slot for o in objects]
     for slot_index in set(world.active) - set(wanted):
         _set_active(world, slot_index, False)
-    mujoco.mj_resetData(model, data)
-    for slot in world.slots:
-        data.qpos[slot.qpos : slot.qpos + 3] = slot.park
+    mujoco.mj_resetData(model, data)  # qpos0 puts every pooled body at its parking spot (its compiled position)
     for obj in objects:
         slot = world.slots[obj.slot]
         _set_active(world, obj.slot, True)
