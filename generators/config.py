@@ -55,6 +55,8 @@ class GenerateConfig(BaseModel):
     shard_size: int = Field(100, gt=0, le=2000, description="scenes per Parquet shard")
     families: str = Field("all", description="task families: 'all' (the 10 of Table I), '+stiffness', or a comma list")
     private_splits: tuple[str, ...] = Field(("test",), description="splits whose ground truth goes to private/")
+    sequences: bool = Field(True, description="run the oracle on every scene and write its demonstration keyframes")
+    keyframe_size: tuple[int, int] = Field((320, 240), description="width, height of the keyframe images")
     scene: SceneSettings = SceneSettings()
 
     @model_validator(mode="after")

@@ -14,16 +14,17 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
+import numpy as np
 import pyarrow.parquet as pq
 
 import shopvrb2
 from shopvrb2.generators.config import SPLITS, GenerateConfig, SceneSettings
 from shopvrb2.generators.templates import resolve_families
-from shopvrb2.io.layout import DATA_DIR, PRIVATE_DIR, claim_output, shard_path
+from shopvrb2.io.layout import DATA_DIR, PRIVATE_DIR, claim_output, sequence_path, shard_path
 from shopvrb2.io.manifest import Manifest, ShardEntry, finish_dataset
 from shopvrb2.io.shards import sha256_file, write_shard
 from shopvrb2.parallel import make_executor
-from shopvrb2.records import GroundTruth, Scene
+from shopvrb2.records import GroundTruth, Keyframe, Scene
 
 
 @dataclass(frozen=True)
@@ -46,12 +47,21 @@ class ShardTask:
             return None
         return self.path.parent.parent / shard_path(Path(), self.split, self.index, self.count, private=True)
 
+    @property
+    def sequence_path(self) -> Path | None:
+        """Where the demonstrations of this shard go (None without sequences)."""
+        if not self.config.sequences:
+            return None
+        private = self.split in self.config.private_splits
+        return sequence_path(self.path.parent.parent, self.split, self.index, self.count, private=private)
+
 
 @dataclass(frozen=True)
 class ShardResult:
     task: ShardTask
     seconds: float
     attempts: list[int]
+    outcomes: list[str] = field(default_factory=list)  # demonstration outcome per scene
 
 
 @dataclass
@@ -64,6 +74,12 @@ class GenerationSummary:
     skipped: int = 0
     seconds: float = 0.0
     attempts: list[int] = field(default_factory=list)
+    outcomes: list[str] = field(default_factory=list)  # demonstrations made by this run
+
+    @property
+    def demonstration_success(self) -> float:
+        ok = sum(o in ("correct_answer", "task_success") for o in self.outcomes)
+        return ok / len(self.outcomes) if self.outcomes else 0.0
 
     @property
     def scenes_per_second(self) -> float:
@@ -112,18 +128,46 @@ def _generator(dataset: str, settings: SceneSettings):
     return SceneGenerator(dataset, settings)
 
 
+@lru_cache(maxsize=2)
+def _demonstrator(dataset: str, settings: SceneSettings, keyframe_size: tuple[int, int]):
+    from shopvrb2.generators.demonstrations import KeyframeCamera
+    from shopvrb2.sim.simulation import Simulation
+
+    sim = Simulation(_generator(dataset, settings).world)
+    return sim, KeyframeCamera(sim, *keyframe_size, png_compression=settings.png_compression)
+
+
+def episode_seed(dataset_seed: int, index: int) -> int:
+    """The seed of scene ``index``'s demonstration (sensor noise): independent of workers and shards."""
+    return int(np.random.SeedSequence([dataset_seed, index, 0xDE30]).generate_state(1)[0])
+
+
+def _write_demonstrations(task: ShardTask, scenes: list[Scene]) -> list[str]:
+    from shopvrb2.generators.demonstrations import demonstrate
+
+    sim, camera = _demonstrator(task.config.dataset, task.config.scene, task.config.keyframe_size)
+    demos = [demonstrate(sim, s, episode_seed(task.config.seed, s.index), camera) for s in scenes]
+    write_shard(task.sequence_path, [k for d in demos for k in d.keyframes], Keyframe)
+    return [d.outcome for d in demos]
+
+
 def make_shard(task: ShardTask) -> ShardResult:
-    """Generate and write one shard (runs in a worker; the world and renderer are reused per process)."""
+    """Generate and write one shard (runs in a worker; the world and renderer are reused per process).
+
+    Write order: demonstrations, private ground truth, then the public shard, so a public shard on disk
+    implies the rest of its files.
+    """
     t0 = time.perf_counter()
     generator = _generator(task.config.dataset, task.config.scene)
     templates = resolve_families(task.config.families)
     scenes = [generator.make(i, task.config.seed, task.split, templates[(i - task.split_start) % len(templates)])
               for i in range(task.start, task.stop)]
+    outcomes = _write_demonstrations(task, scenes) if task.sequence_path is not None else []
     if task.private_path is not None:  # written first: a public shard on disk implies its private one
         write_shard(task.private_path, [ground_truth_of(s) for s in scenes], GroundTruth)
         scenes = [withhold(s) for s in scenes]
     write_shard(task.path, scenes)
-    return ShardResult(task, time.perf_counter() - t0, [s.attempts for s in scenes])
+    return ShardResult(task, time.perf_counter() - t0, [s.attempts for s in scenes], outcomes)
 
 
 def ground_truth_of(scene: Scene) -> GroundTruth:
@@ -151,7 +195,7 @@ def generate(config: GenerateConfig, out: Path, *, workers: int = 1, executor: s
     """
     out = Path(out)
     claim_output(out, config.recorded())
-    for stale in [*(out / DATA_DIR).glob(".*.tmp"), *(out / PRIVATE_DIR).glob(".*.tmp")]:
+    for stale in [*(out / DATA_DIR).glob(".*.tmp"), *(out / PRIVATE_DIR).glob(".*.tmp"), *(out / "sequences").glob(".*.tmp")]:
         stale.unlink()  # a temp file left by a killed worker
     tasks = plan(config, out)
     todo = [t for t in tasks if not _shard_done(t)]
@@ -164,6 +208,7 @@ def generate(config: GenerateConfig, out: Path, *, workers: int = 1, executor: s
         for result in pool.map_unordered(make_shard, todo):
             summary.made += result.task.stop - result.task.start
             summary.attempts += result.attempts
+            summary.outcomes += result.outcomes
             if on_shard:
                 on_shard(result)
     summary.seconds = time.perf_counter() - t0
@@ -179,5 +224,6 @@ def _finish(out: Path, config: GenerateConfig, tasks: list[ShardTask]) -> None:
     manifest = Manifest(shopvrb2_version=shopvrb2.__version__, dataset=config.dataset, seed=config.seed,
                         settings=config.recorded(), counts=split_counts(config.scenes, config.split_ratios),
                         shards=[entry(t, t.path) for t in tasks],
+                        sequence_shards=[entry(t, t.sequence_path) for t in tasks if t.sequence_path is not None],
                         private_shards=[entry(t, t.private_path) for t in tasks if t.private_path is not None])
     finish_dataset(out, manifest)

@@ -6,7 +6,7 @@ configure_runtime()
 
 __version__ = "0.1.0"
 
-__all__ = ["__version__", "load"]
+__all__ = ["__version__", "load", "make_env"]
 
 
 def __getattr__(name: str):
@@ -15,4 +15,8 @@ def __getattr__(name: str):
         from shopvrb2.io.dataset import load
 
         return load
+    if name == "make_env":
+        from shopvrb2.env import make_env
+
+        return make_env
     raise AttributeError(f"module 'shopvrb2' has no attribute {name!r}")

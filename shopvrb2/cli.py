@@ -71,6 +71,7 @@ def generate(
     shard_size: Annotated[int, typer.Option(help="Scenes per Parquet shard.")] = 100,
     executor: Annotated[str, typer.Option(help="Where work runs: local (process pool).")] = "local",
     families: Annotated[str, typer.Option(help="Task families: all (the 10 of Table I), +stiffness (adds the stiffness extension), or a comma list of names.")] = "all",
+    sequences: Annotated[bool, typer.Option(help="Run the oracle on every scene and write its demonstration keyframes (sequences/).")] = True,
 ) -> None:
     """Generate scenes (sample, place, settle in MuJoCo, render RGB-D + masks) into Parquet splits."""
     from rich.progress import (
@@ -91,7 +92,7 @@ def generate(
     config = GenerateConfig(
         dataset=dataset, scenes=DEFAULT_SCENES[dataset] if scenes is None else scenes, seed=seed,
         split_ratios=_parse_ratios(split_ratios) if split_ratios else DEFAULT_SPLIT_RATIOS[dataset],
-        shard_size=shard_size, families=families, scene=SceneSettings(width=width, height=height),
+        shard_size=shard_size, families=families, scene=SceneSettings(width=width, height=height), sequences=sequences,
     )
     if workers is not None and workers < 0:
         raise typer.BadParameter(f"--workers must be >= 0, got {workers}")
@@ -114,6 +115,8 @@ def generate(
     console.print(table)
     console.print(f"made {summary.made} scenes in {summary.seconds:.1f} s ({summary.scenes_per_second:.2f} scenes/s), "
                   f"{summary.skipped} already done; {summary.resampled_fraction:.1%} needed re-sampling")
+    if summary.outcomes:
+        console.print(f"oracle demonstrations: {summary.demonstration_success:.1%} of {len(summary.outcomes)} succeeded")
 
 
 @app.command()

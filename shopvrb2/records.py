@@ -10,7 +10,8 @@ Units: metres, kilograms and newtons inside; weights in grams (as in SHOP-VRB2).
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, get_args, get_origin
+from types import UnionType
+from typing import Annotated, Literal, Union, get_args, get_origin
 
 import pyarrow as pa
 from pydantic import BaseModel, ConfigDict, Field
@@ -170,6 +171,74 @@ class Scene(Record):
     instruction_resamples: int = Field(0, description="object sets rejected because the family could not be posed on them")
 
 
+PRIMITIVES = ("move", "approach", "close_gripper", "open_gripper", "lift", "lower", "weigh", "squeeze")
+FAILURE_REASONS = ("unreachable", "ungraspable", "hand_full", "nothing_held", "grasp_missed", "object_dropped",
+                   "collision", "timeout", "bad_target")
+
+
+class Action(Record):
+    """A primitive action: ``target`` is an object index, or ``side`` a table part for ``move``."""
+
+    primitive: Literal["START", "move", "approach", "close_gripper", "open_gripper", "lift", "lower", "weigh", "squeeze"]
+    target: int = Field(-1, description="object index (-1: none)")
+    side: str = Field("", description="'left' or 'right' for a move to a table part")
+
+    def __str__(self) -> str:
+        arg = self.side or (str(self.target) if self.target >= 0 else "")
+        return f"{self.primitive}({arg})"
+
+
+class PrimitiveResult(Record):
+    """How a primitive ended: success, or a failure reason; a measurement for weigh/squeeze."""
+
+    success: bool
+    reason: str = Field("", description="failure reason: " + ", ".join(FAILURE_REASONS))
+    measured: str = Field("", description="'weight' (grams) or 'stiffness' (N/m) when the primitive measured one")
+    value: float | None = Field(None, description="the measurement")
+    control_steps: int = Field(0, description="20 Hz control steps used")
+
+
+class RobotState(Record):
+    """Proprioception at a keyframe."""
+
+    eef_position: Vec3 = Field(description="grip-site position, world frame (m)")
+    eef_orientation: Quat = Field(description="grip-site orientation, wxyz")
+    gripper_opening: float = Field(description="distance between the fingers (m, 0.08 = open)")
+    wrist_force: Vec3 = Field(description="wrist force sensor reading in the world frame (N)")
+    arm_qpos: list[float] = Field(description="the 7 arm joint angles (rad)")
+
+
+class ObjectState(Record):
+    """One object at a keyframe: pose, box, heuristics and the hidden properties measured so far."""
+
+    index: int
+    position: Vec3
+    orientation: Quat = Field(description="wxyz")
+    aabb_min: Vec3
+    aabb_max: Vec3
+    in_gripper: bool = Field(description="touched by both fingers")
+    approached: bool = Field(description="the open gripper is at a feasible grasp of it")
+    raised: bool = Field(description="held and touching nothing but the gripper")
+    gripper_over: bool = Field(description="the grip site is above its footprint")
+    weight_g: float | None = Field(None, description="measured weight (g), None until weighed")
+    stiffness: float | None = Field(None, description="measured stiffness (N/m), None until squeezed")
+
+
+class Keyframe(Record):
+    """One row of a demonstration: the action that just finished, its result, and the observation after it."""
+
+    scene_id: str
+    step: int = Field(description="0 = START, then one per primitive")
+    action: Action
+    result: PrimitiveResult
+    robot: RobotState
+    objects: list[ObjectState]
+    image: Image
+    depth: Image = Field(description="16-bit PNG depth in millimetres")
+    masks: list[RLEMask] = Field(description="visible-pixel instance mask per object, in object order")
+    sim_time: float = Field(description="simulated seconds since the episode start")
+
+
 # ----------------------------------------------------------------------------------------------------
 # Schema derivation: record class → pyarrow schema and Hugging Face features.
 
@@ -184,12 +253,17 @@ _HF_DTYPES = {int: "int64", float: "float64", str: "string", bool: "bool", bytes
 
 
 def _strip(annotation):
-    """Return (base type, is_image) for an annotation, unwrapping ``Annotated``."""
+    """Return (base type, is_image) for an annotation, unwrapping ``Annotated`` and ``X | None`` (every
+    Arrow field is nullable)."""
     is_image = False
     if get_origin(annotation) is Annotated:
         base, *meta = get_args(annotation)
         is_image = any(isinstance(m, ImageMarker) for m in meta)
         annotation = base
+    if get_origin(annotation) in (Union, UnionType):
+        members = [a for a in get_args(annotation) if a is not type(None)]
+        if len(members) == 1:
+            annotation = members[0]
     return annotation, is_image
 
 

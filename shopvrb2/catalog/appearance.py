@@ -41,19 +41,22 @@ class Material:
     reflectance: float
     alpha: float
     friction: float
-    stiffness: float  # N/m; realised as the contact stiffness of the object's collision geoms
+    # N/m, as a squeeze between the Panda's finger pads measures it (pad compliance included); realised as
+    # the contact stiffness of the object's collision geoms. The range stops at 4e4 N/m because MuJoCo's
+    # soft contacts at a 2 ms step stay stable only up to about that stiffness on a 45 g glass.
+    stiffness: float
 
 
 MATERIALS: dict[str, Material] = {
     m.name: m
     for m in (
-        Material("metal", specular=1.0, shininess=0.9, reflectance=0.25, alpha=1.0, friction=0.8, stiffness=2.0e5),
-        Material("glass", specular=0.9, shininess=1.0, reflectance=0.1, alpha=0.35, friction=0.7, stiffness=2.0e5),
-        Material("ceramic", specular=0.35, shininess=0.6, reflectance=0.0, alpha=1.0, friction=0.9, stiffness=1.5e5),
-        Material("wooden", specular=0.05, shininess=0.1, reflectance=0.0, alpha=1.0, friction=1.0, stiffness=8.0e4),
-        Material("plastic", specular=0.15, shininess=0.25, reflectance=0.0, alpha=1.0, friction=0.9, stiffness=3.0e4),
-        Material("rubber", specular=0.02, shininess=0.05, reflectance=0.0, alpha=1.0, friction=1.2, stiffness=6.0e3),
-        Material("cardboard", specular=0.02, shininess=0.05, reflectance=0.0, alpha=1.0, friction=1.0, stiffness=2.0e4),
+        Material("metal", specular=1.0, shininess=0.9, reflectance=0.25, alpha=1.0, friction=0.8, stiffness=4.0e4),
+        Material("glass", specular=0.9, shininess=1.0, reflectance=0.1, alpha=0.35, friction=0.7, stiffness=3.4e4),
+        Material("ceramic", specular=0.35, shininess=0.6, reflectance=0.0, alpha=1.0, friction=0.9, stiffness=2.5e4),
+        Material("wooden", specular=0.05, shininess=0.1, reflectance=0.0, alpha=1.0, friction=1.0, stiffness=1.2e4),
+        Material("plastic", specular=0.15, shininess=0.25, reflectance=0.0, alpha=1.0, friction=0.9, stiffness=6.0e3),
+        Material("rubber", specular=0.02, shininess=0.05, reflectance=0.0, alpha=1.0, friction=1.2, stiffness=1.5e3),
+        Material("cardboard", specular=0.02, shininess=0.05, reflectance=0.0, alpha=1.0, friction=1.0, stiffness=4.0e3),
     )
 }
 

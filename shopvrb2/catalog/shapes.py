@@ -56,12 +56,39 @@ class CollisionPart:
 
 
 @dataclass(frozen=True)
+class GraspGeometry:
+    """Where a parallel gripper can hold a shape, in its local frame (origin at the bottom centre).
+
+    ``side``: the fingers close on opposite outer faces ``width`` apart at height ``grip_z``; the closing
+    axis may point along any of ``closing_yaws`` (local radians; empty = any direction, a round body).
+    ``rim``: one finger inside the wall and one outside, on the wall's middle line at ``radius`` from the
+    axis; the closing axis is radial, at any azimuth except within ``handle_clearance`` of ``handle_yaw``
+    (a mug handle), or only at the azimuths ``closing_yaws`` when given (the walls of a box).
+    """
+
+    kind: str
+    grip_z: float
+    width: float
+    radius: float = 0.0
+    closing_yaws: tuple[float, ...] = ()
+    handle_yaw: float | None = None
+    handle_clearance: float = math.radians(60)
+
+
+#: Widest outer span grasped from the side: the Panda hand opens 80 mm and each finger needs 7 mm clearance.
+SIDE_GRASP_MAX_WIDTH = 0.066
+RIM_GRIP_DEPTH = 0.016  # the finger pad's centre sits this far below the rim
+
+
+@dataclass(frozen=True)
 class ShapeModel:
-    """The geometry of one object at one size: visuals, convex collision parts and the local extents."""
+    """The geometry of one object at one size: visuals, convex collision parts, local extents, and how
+    the gripper can hold it (``None``: too big for the Panda hand)."""
 
     visual: list[VisualPart]
     collision: list[CollisionPart]
     bbox: tuple[float, float, float]
+    grasp: GraspGeometry | None = None
 
 
 ShapeFunction = Callable[..., ShapeModel]
@@ -215,7 +242,13 @@ def vessel(*, scale: float, profile: Sequence[Sequence[float]], thickness: float
             visual.append(_mesh_part(_box_mesh(extents, center)))
             collision.append(_box(extents, center))
         extent_x = radius + x_out
-    return ShapeModel(visual, collision, (extent_x, 2 * radius, height))
+    if 2 * radius <= SIDE_GRASP_MAX_WIDTH and not handle and not stem:
+        grasp = GraspGeometry("side", grip_z=max(height - 0.025, height / 2), width=2 * radius)
+    else:
+        rim_radius = float(outer[-1, 0]) - t / 2
+        grasp = GraspGeometry("rim", grip_z=height - min(RIM_GRIP_DEPTH, 0.6 * height), width=t, radius=rim_radius,
+                              handle_yaw=0.0 if handle else None)
+    return ShapeModel(visual, collision, (extent_x, 2 * radius, height), grasp)
 
 
 @shape("open_box")
@@ -230,7 +263,11 @@ def open_box(*, scale: float, length: float, width: float, height: float, wall: 
         ((t, W - 2 * t, H), (-(L - t) / 2, 0, H / 2)),
     ]
     visual = [_mesh_part(trimesh.util.concatenate([_box_mesh(e, c) for e, c in pieces]))]
-    return ShapeModel(visual, [_box(e, c) for e, c in pieces], (L, W, H))
+    grasp = None
+    if H >= 2 * RIM_GRIP_DEPTH:  # a glass, not a tray: grip the middle of a wall
+        grasp = GraspGeometry("rim", grip_z=H - RIM_GRIP_DEPTH, width=t, radius=(min(L, W) - t) / 2,
+                              closing_yaws=(0.0, math.pi / 2, math.pi, 3 * math.pi / 2) if L == W else (math.pi / 2, 3 * math.pi / 2))
+    return ShapeModel(visual, [_box(e, c) for e, c in pieces], (L, W, H), grasp)
 
 
 @shape("box")
@@ -243,7 +280,11 @@ def box(*, scale: float, length: float, width: float, height: float, lid_height:
     collision = [_box((L, W, H), (0, 0, H / 2))]
     if lid_h > 0:
         visual.append(_mesh_part(_box_mesh((L, W, lid_h), (0, 0, body_h + lid_h / 2)), Tint(**lid) if lid else None))
-    return ShapeModel(visual, collision, (L, W, H))
+    grasp = None
+    if min(L, W) <= SIDE_GRASP_MAX_WIDTH and H >= 0.02:  # close across the narrower side
+        grasp = GraspGeometry("side", grip_z=max(H - 0.025, H / 2), width=min(L, W),
+                              closing_yaws=(0.0, math.pi) if L <= W else (math.pi / 2, 3 * math.pi / 2))
+    return ShapeModel(visual, collision, (L, W, H), grasp)
 
 
 @shape("cylinder")
@@ -259,7 +300,10 @@ def cylinder(*, scale: float, diameter: float, height: float, cap_height: float 
         visual.append(_mesh_part(_cylinder_mesh(cap_r, cap_h, body_h), Tint(**cap) if cap else None))
         collision.append(_cylinder(cap_r, cap_h, body_h))
     d = 2 * max(r, cap_r)
-    return ShapeModel(visual, collision, (d, d, H))
+    grasp = None
+    if 2 * r <= SIDE_GRASP_MAX_WIDTH + 0.006 and H >= 0.02:  # a 72 mm thermos still leaves 4 mm per finger
+        grasp = GraspGeometry("side", grip_z=max(body_h - 0.02, H / 2) if cap_h else max(H - 0.025, H / 2), width=2 * r)
+    return ShapeModel(visual, collision, (d, d, H), grasp)
 
 
 @shape("paddle")

@@ -8,7 +8,7 @@ from typing import Literal
 from shopvrb2.errors import DatasetFileError, InvalidInputError
 from shopvrb2.io.manifest import read_manifest
 from shopvrb2.io.shards import read_shard, read_table
-from shopvrb2.records import GroundTruth, Scene
+from shopvrb2.records import GroundTruth, Keyframe, Scene
 
 
 def shard_paths(root: Path | str, split: str) -> list[Path]:
@@ -55,6 +55,20 @@ def load_ground_truth(root: Path | str, split: str = "test") -> dict[str, Ground
         raise DatasetFileError(f"{root}: no private ground truth for split {split!r} (it was generated public, "
                                "or private/ was removed for release)")
     return {gt.scene_id: gt for path in paths for gt in read_shard(path, GroundTruth)}
+
+
+def load_sequences(root: Path | str, split: str = "train") -> dict[str, list[Keyframe]]:
+    """The oracle demonstrations of ``split``: keyframes in order, by scene id."""
+    root = Path(root)
+    manifest = read_manifest(root)
+    paths = [root / s.path for s in manifest.sequence_shards if s.split == split]
+    if not paths:
+        raise DatasetFileError(f"{root}: no demonstrations for split {split!r} (generated with --no-sequences?)")
+    episodes: dict[str, list[Keyframe]] = {}
+    for path in paths:
+        for keyframe in read_shard(path, Keyframe):
+            episodes.setdefault(keyframe.scene_id, []).append(keyframe)
+    return episodes
 
 
 class SceneDataset:

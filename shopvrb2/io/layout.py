@@ -30,10 +30,19 @@ PRIVATE_DIR = "private"
 SHARD_PATTERN = "data/{split}-{index:05d}-of-{count:05d}.parquet"
 PRIVATE_PATTERN = "private/{split}-ground-truth-{index:05d}-of-{count:05d}.parquet"
 SPLIT_GLOB = "data/{split}-*.parquet"
+SEQUENCE_PATTERN = "sequences/{split}-{index:05d}-of-{count:05d}.parquet"
+PRIVATE_SEQUENCE_PATTERN = "private/sequences-{split}-{index:05d}-of-{count:05d}.parquet"
 
 
 def shard_path(root: Path, split: str, index: int, count: int, private: bool = False) -> Path:
     return root / (PRIVATE_PATTERN if private else SHARD_PATTERN).format(split=split, index=index, count=count)
+
+
+def sequence_path(root: Path, split: str, index: int, count: int, private: bool = False) -> Path:
+    """Where the demonstration keyframes of a shard go (private/ for splits whose ground truth is withheld:
+    a demonstration reveals the target)."""
+    pattern = PRIVATE_SEQUENCE_PATTERN if private else SEQUENCE_PATTERN
+    return root / pattern.format(split=split, index=index, count=count)
 
 
 def atomic_write_bytes(path: Path, payload: bytes) -> None:

@@ -32,6 +32,7 @@ class Manifest(BaseModel):
     counts: dict[str, int]
     shards: list[ShardEntry]
     private_shards: list[ShardEntry] = []
+    sequence_shards: list[ShardEntry] = []  # oracle demonstrations (Keyframe rows); private splits' under private/
 
     @field_validator("counts")
     @classmethod

@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 
 from shopvrb2.catalog import COLOURS, MATERIALS, ObjectSet, get_object_set
-from shopvrb2.catalog.shapes import ShapeModel
+from shopvrb2.catalog.shapes import GraspGeometry, ShapeModel
 
 TABLE_HEIGHT = 0.8  # robosuite's table top height, removed by shifting the whole arena down
 TABLE_SIZE = (0.9, 1.0, 0.05)  # x, y, thickness; the robot stands on the table, as the real Panda does
@@ -54,6 +54,8 @@ class Slot:
     base_mass: float
     base_inertia: np.ndarray
     vertices: np.ndarray  # local visual vertices, for world bounding boxes
+    extents: tuple[float, float, float]  # local bounding box (x, y, z), origin at the bottom centre
+    grasp: GraspGeometry | None  # how the hand can hold it (None: not graspable)
 
 
 @dataclass
@@ -239,7 +241,7 @@ def _index_world(object_set, model, names, camera_pose) -> World:
         vertices = np.vstack([p.vertices for p in shape.visual])
         slots.append(Slot(spec_obj.key, size, body, int(model.jnt_qposadr[joint]), int(model.jnt_dofadr[joint]),
                           visual, tinted, collision, float(model.body_mass[body]), model.body_inertia[body].copy(),
-                          vertices))
+                          vertices, shape.bbox, shape.grasp))
         by_variant.setdefault((spec_obj.key, size), []).append(i)
         geom_instance[geoms] = i
     robot_bodies = [b for b in range(model.nbody) if model.body(b).name.startswith(("robot0_", "gripper0_"))]

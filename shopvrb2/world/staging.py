@@ -6,13 +6,20 @@ Staging changes only runtime model fields (contact filters, geom groups, materia
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from shopvrb2.catalog import MATERIALS
+from shopvrb2.records import Scene
 from shopvrb2.world.assembly import HIDDEN_GROUP, VISUAL_GROUP, World, yaw_quat
+
+CONTACT_SOLIMP = (0.95, 0.95, 0.001, 0.5, 2.0)  # constant impedance: a linear contact spring
+CONTACT_DAMPING_RATIO = 1.0
+MAX_CONTACT_K = 7.0e4  # 1/s²: K·dt² ≈ 0.28, the stiffest contact that stays stable at the 2 ms step
+FINGER_EFFECTIVE_MASS = 1.1  # kg along the closing axis: the finger body (0.1) plus its joint armature (1.0)
 
 
 @dataclass(frozen=True)
@@ -25,6 +32,8 @@ class StagedObject:
     mass: float  # kg
     position: tuple[float, float, float]
     yaw: float  # radians about +z
+    orientation: tuple[float, float, float, float] | None = None  # wxyz; overrides ``yaw`` (a settled pose)
+    stiffness: float | None = None  # N/m; None = the material's nominal stiffness
 
 
 def _set_active(world: World, slot_index: int, active: bool) -> None:
@@ -50,17 +59,50 @@ def stage(world: World, data: mujoco.MjData, objects: list[StagedObject]) -> Non
         material = world.materials[(obj.material, obj.colour)]
         model.geom_matid[slot.visual_geoms[slot.tinted]] = material
         model.geom_friction[slot.collision_geoms, 0] = MATERIALS[obj.material].friction
+        model.geom_solref[slot.collision_geoms] = contact_solref(obj.stiffness or MATERIALS[obj.material].stiffness, obj.mass)
+        model.geom_solimp[slot.collision_geoms] = CONTACT_SOLIMP
         model.body_mass[slot.body] = obj.mass
         model.body_subtreemass[slot.body] = obj.mass
         model.body_inertia[slot.body] = slot.base_inertia * (obj.mass / slot.base_mass)
         data.qpos[slot.qpos : slot.qpos + 3] = obj.position
-        data.qpos[slot.qpos + 3 : slot.qpos + 7] = yaw_quat(obj.yaw)
+        data.qpos[slot.qpos + 3 : slot.qpos + 7] = obj.orientation if obj.orientation else yaw_quat(obj.yaw)
     world.active = wanted
+    model.geom_solimp[world.robot_geoms] = CONTACT_SOLIMP  # so a finger contact takes the object's spring unmixed
     data.qpos[world.arm_qpos] = world.home_arm
     data.qpos[world.gripper_qpos] = world.gripper_open
     data.ctrl[world.gripper_actuators] = world.gripper_open
     mujoco.mj_forward(model, data)
     hold_robot(world, data)
+
+
+def stage_scene(world: World, data: mujoco.MjData, scene: Scene) -> list[int]:
+    """Stage a scene record at its settled poses (the start of every episode on it); returns the slot of
+    each object, in object order. The k-th copy of a variant in the scene takes the variant's k-th slot."""
+    used: dict[tuple[str, str], int] = {}
+    slots = []
+    for obj in scene.objects:
+        key = (obj.model, obj.size)
+        slots.append(world.slots_by_variant[key][used.get(key, 0)])
+        used[key] = used.get(key, 0) + 1
+    stage(world, data, [
+        StagedObject(slot, o.material, o.colour, o.weight_g / 1000.0, tuple(o.position), 0.0, tuple(o.orientation),
+                     o.stiffness) for slot, o in zip(slots, scene.objects, strict=True)])
+    return slots
+
+
+def contact_solref(stiffness: float, mass: float) -> tuple[float, float]:
+    """MuJoCo ``solref`` in direct form (−k, −b) under which a finger pressing the object meets a contact
+    spring of ``stiffness`` N/m (and a critically damped one).
+
+    MuJoCo's soft constraints are mass-normalised: at rest a contact pushes back with
+    f = k·d²/((1−d)·A)·depth, where d is the impedance (constant, ``CONTACT_SOLIMP``) and A the inverse
+    effective mass of the contact, here ≈ 1/finger + 1/object. Solving for k gives a stiffness in N/m that
+    the squeeze primitive can measure (bench/sensors.py shows the estimate against the truth).
+    """
+    d = CONTACT_SOLIMP[0]
+    inverse_mass = 1.0 / FINGER_EFFECTIVE_MASS + 1.0 / mass
+    k = min(stiffness * (1.0 - d) / d**2 * inverse_mass, MAX_CONTACT_K)
+    return -k, -2.0 * math.sqrt(k) * CONTACT_DAMPING_RATIO
 
 
 def hold_robot(world: World, data: mujoco.MjData) -> None:

@@ -47,7 +47,7 @@ def test_rerunning_a_finished_job_does_nothing(small_dataset):
 def test_a_killed_job_resumes_without_redoing_or_corrupting_shards(tmp_path):
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "shopvrb2.cli", "generate", "--scenes", "10", "--shard-size", "2", "--seed", "5",
-           "--workers", "1", "--out", str(out)]
+           "--workers", "1", "--no-sequences", "--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     deadline = time.time() + 240
     while time.time() < deadline and len(list((out / "data").glob("*.parquet")) if (out / "data").exists() else []) < 2:
@@ -60,7 +60,7 @@ def test_a_killed_job_resumes_without_redoing_or_corrupting_shards(tmp_path):
     for name, mtime in survivors.items():
         assert (out / "data" / name).stat().st_mtime_ns == mtime, f"{name} was regenerated"
     reference = tmp_path / "reference"
-    generate(GenerateConfig(scenes=10, shard_size=2, seed=5), reference, workers=0)
+    generate(GenerateConfig(scenes=10, shard_size=2, seed=5, sequences=False), reference, workers=0)
     assert _files(out) == _files(reference)
     assert not list((out / "data").glob(".*"))  # no temp files left behind
 

@@ -1,0 +1,134 @@
+"""Ground-truth demonstrations: the oracle runs each episode closed-loop in the simulator, re-planning at
+every keyframe, and every keyframe (action, result, robot state, scene graph, images) becomes a row.
+
+The loop is MuBlE's (reference §11) with our primitives: execute the program on the scene graph known so
+far (hidden properties only once measured); an answer ends a query; a sub-goal or goal asks the oracle for
+the next primitive, which runs to its own end; the keyframe is observed; repeat. Episodes are seeded from
+(dataset seed, scene index), so a demonstration is byte-identical whatever the worker count.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from shopvrb2.generators import oracle
+from shopvrb2.generators.scenes import encode_png, encode_rle
+from shopvrb2.programs import Status, execute, graph_from_scene
+from shopvrb2.programs.executor import with_measurement
+from shopvrb2.records import Action, EncodedImage, Keyframe, PrimitiveResult, Scene
+from shopvrb2.render import SceneRenderer
+from shopvrb2.sim.checks import answer_correct, goal_achieved
+from shopvrb2.sim.primitives import execute as run_primitive
+from shopvrb2.sim.simulation import Simulation
+
+MAX_PRIMITIVES = 60
+START = Action(primitive="START")
+
+
+@dataclass
+class Demonstration:
+    """One oracle episode: how it ended, its keyframes, and what it cost."""
+
+    scene_id: str
+    family: str
+    outcome: str  # correct_answer, incorrect_answer, task_success, task_failure, execution_error, ...
+    reason: str = ""
+    keyframes: list[Keyframe] = field(default_factory=list)
+    answer: list[float] = field(default_factory=list)
+    sim_seconds: float = 0.0
+    physics_steps: int = 0
+    digest: str = ""  # sha256 over the keyframe states
+
+    @property
+    def success(self) -> bool:
+        return self.outcome in ("correct_answer", "task_success")
+
+    @property
+    def primitives(self) -> int:
+        return max(0, len(self.keyframes) - 1)
+
+
+class KeyframeCamera:
+    """Renders keyframe observations: RGB, depth and instance masks (PNG / COCO RLE)."""
+
+    def __init__(self, sim: Simulation, width: int, height: int, png_compression: int = 1) -> None:
+        self.sim, self.compression = sim, png_compression
+        self.renderer = SceneRenderer(sim.world, width, height)
+
+    def observe(self, scene_id: str, step: int):
+        sim = self.sim
+        rgb, depth = self.renderer.rgb_depth(sim.data)
+        instance = self.renderer.instances_of(self.renderer.geom_ids(sim.data))
+        depth_mm = np.clip(np.round(depth * 1000.0), 0, 65535).astype(np.uint16)
+        name = f"{scene_id}_{step:03d}"
+        return (EncodedImage(bytes=encode_png(rgb, self.compression), path=f"{name}.png"),
+                EncodedImage(bytes=encode_png(depth_mm, self.compression), path=f"{name}_depth.png"),
+                [encode_rle(instance == slot) for slot in sim.slots])
+
+    def close(self) -> None:
+        self.renderer.close()
+
+
+_NO_IMAGE = EncodedImage(bytes=b"", path="")
+
+
+def _keyframe(sim: Simulation, scene: Scene, step: int, action: Action, result: PrimitiveResult,
+              camera: KeyframeCamera | None) -> Keyframe:
+    image, depth, masks = camera.observe(scene.scene_id, step) if camera else (_NO_IMAGE, _NO_IMAGE, [])
+    return Keyframe(scene_id=scene.scene_id, step=step, action=action, result=result, robot=sim.robot_state(),
+                    objects=sim.object_states(), image=image, depth=depth, masks=masks, sim_time=round(sim.sim_time, 4))
+
+
+def _known_graph(sim: Simulation, scene: Scene):
+    graph = graph_from_scene(scene, known=())
+    for prop, attr in (("weight", "weight_g"), ("stiffness", "stiffness")):
+        for i, value in sim.measured[prop].items():
+            graph = with_measurement(graph, i, **{attr: value})
+    return graph
+
+
+def demonstrate(sim: Simulation, scene: Scene, seed: int, camera: KeyframeCamera | None = None,
+                max_primitives: int = MAX_PRIMITIVES) -> Demonstration:
+    """Run the oracle on ``scene`` (which must carry its ground-truth program) from its initial state."""
+    sim.reset(scene, seed)
+    digest = hashlib.sha256()
+    demo = Demonstration(scene.scene_id, scene.family, "timeout")
+    keyframe = _keyframe(sim, scene, 0, START, PrimitiveResult(success=True), camera)
+    demo.keyframes.append(keyframe)
+    digest.update(sim.state_digest())
+    last_plans: list[str] = []
+    for step in range(1, max_primitives + 1):
+        result = execute(scene.program, _known_graph(sim, scene))
+        if result.status == Status.FAILURE:
+            demo.outcome, demo.reason = "program_failure", result.reason
+            break
+        if result.status == Status.ANSWER:
+            demo.answer = list(result.answer)
+            demo.outcome = "correct_answer" if answer_correct(result.answer, scene.answer) else "incorrect_answer"
+            break
+        action = oracle.next_action(sim, result)
+        if action is None:
+            ok = result.status == Status.GOAL and goal_achieved(sim, result.goal, result.target)
+            demo.outcome = "task_success" if ok else "task_failure"
+            break
+        plan = f"{action}|{sim.held_object()}"
+        if last_plans.count(plan) >= 2:
+            demo.outcome, demo.reason = "loop_detected", str(action)
+            break
+        last_plans = (last_plans + [plan])[-2:]
+        outcome = run_primitive(sim, action)
+        demo.keyframes.append(_keyframe(sim, scene, step, action, outcome, camera))
+        digest.update(sim.state_digest())
+        if sim.off_table():
+            demo.outcome, demo.reason = "physics_error", "object off the table"
+            break
+        if not outcome.success:
+            demo.outcome, demo.reason = "execution_error", f"{action}: {outcome.reason}"
+            break
+    demo.sim_seconds = round(sim.sim_time, 3)
+    demo.physics_steps = sim.robot.physics_steps
+    demo.digest = digest.hexdigest()
+    return demo

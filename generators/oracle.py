@@ -1,0 +1,96 @@
+"""The oracle planner: the next primitive from ground-truth perception and the program executor's goal.
+
+A pure function of the simulator's ground-truth state and the executor's current sub-goal or goal,
+re-evaluated at every keyframe (receding horizon), following MuBlE's ground-truth planner with our
+primitives: free the hand when it holds the wrong object; reach (move → approach → close_gripper) the
+object needed; then lift and weigh it, squeeze it, lift it, carry it to a table part, or lower it onto the
+object beneath in the stack; release.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from shopvrb2.programs import ExecutionResult, Status
+from shopvrb2.records import Action
+from shopvrb2.sim.checks import on_side
+from shopvrb2.sim.simulation import Simulation
+
+OVER_TOLERANCE = 0.02  # m: a carried object's origin this close to the lower object's counts as above it
+
+
+def _act(primitive: str, target: int = -1, side: str = "") -> Action:
+    return Action(primitive=primitive, target=target, side=side)
+
+
+def _free_hand(sim: Simulation, held: int) -> Action:
+    return _act("lower", held) if sim.is_raised(held) else _act("open_gripper")
+
+
+def _reach(sim: Simulation, t: int) -> Action:
+    if sim.approached(t):
+        return _act("close_gripper", t)
+    if sim.gripper_over(t):
+        return _act("approach", t)
+    return _act("move", t)
+
+
+def _measure(sim: Simulation, t: int, prop: str, held: int | None) -> Action:
+    if held is not None and held != t:
+        return _free_hand(sim, held)
+    if prop == "measure_stiffness":
+        if held == t or sim.approached(t):
+            return _act("squeeze", t)
+        return _act("approach", t) if sim.gripper_over(t) else _act("move", t)
+    if held == t:
+        return _act("weigh", t) if sim.is_raised(t) else _act("lift", t)
+    return _reach(sim, t)
+
+
+def _move_to(sim: Simulation, side: str, targets: list[int], held: int | None) -> Action | None:
+    if held is not None and held not in targets:
+        return _free_hand(sim, held)
+    if held is not None:
+        if sim.is_raised(held):
+            return _act("lower", held) if on_side(sim, held, side) else _act("move", side=side)
+        return _act("open_gripper") if on_side(sim, held, side) else _act("lift", held)
+    remaining = [t for t in targets if not on_side(sim, t, side)]
+    return _reach(sim, remaining[0]) if remaining else None
+
+
+def _stack(sim: Simulation, targets: list[int], held: int | None) -> Action | None:
+    for k in range(len(targets) - 2, -1, -1):
+        top, bottom = targets[k], targets[k + 1]
+        if held != top and sim.rests_on(top, bottom):
+            continue
+        if held is not None and held != top:
+            return _free_hand(sim, held)
+        if held == top:
+            if bottom in sim.contacts_of(top):
+                return _act("open_gripper")
+            if not sim.is_raised(top):
+                return _act("lift", top)
+            offset = np.linalg.norm(sim.pose(top)[0][:2] - sim.pose(bottom)[0][:2])
+            return _act("lower", top) if offset < OVER_TOLERANCE else _act("move", bottom)
+        return _reach(sim, top)
+    return None
+
+
+def next_action(sim: Simulation, result: ExecutionResult) -> Action | None:
+    """The oracle's next primitive for the executor's ``result`` (None: the goal is reached as far as the
+    oracle can tell, or the result needs no action)."""
+    held = sim.held_object()
+    if result.status == Status.SUBGOAL:
+        return _measure(sim, result.subgoal_target, result.subgoal, held)
+    if result.status != Status.GOAL:
+        return None
+    if result.goal == "pick_up":
+        t = result.target[0]
+        if held == t:
+            return None if sim.is_raised(t) else _act("lift", t)
+        return _free_hand(sim, held) if held is not None else _reach(sim, t)
+    if result.goal.startswith("move_to["):
+        return _move_to(sim, result.goal[len("move_to["):-1], result.target, held)
+    if result.goal == "stack":
+        return _stack(sim, result.target, held)
+    return None

@@ -1,0 +1,320 @@
+"""The primitive actions of the benchmark, executed for real on the simulated Panda.
+
+Every primitive plans from the ground-truth simulator state at its start, runs the control loop until its
+own termination condition (or its step budget), and reports success or a failure reason: ``unreachable``,
+``ungraspable``, ``hand_full``, ``nothing_held``, ``grasp_missed``, ``object_dropped``, ``collision``,
+``timeout`` or ``bad_target``. Grasps are friction grasps between the finger pads; nothing is attached.
+
+Motion rules: the hand travels at a safe height (the tallest object under consideration plus what it
+carries plus a margin), so other objects are avoided; it descends vertically; it turns only about the
+vertical (the gripper always points down, its closing axis chosen by :mod:`shopvrb2.sim.grasp`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from shopvrb2.records import Action, PrimitiveResult
+from shopvrb2.sim.grasp import plan_grasp
+from shopvrb2.sim.robot import CONTROL_HZ, gripper_down
+from shopvrb2.sim.sensors import stiffness_from_squeeze
+from shopvrb2.sim.simulation import FINGER_1, FINGER_2, ROBOT, Simulation
+from shopvrb2.world.assembly import TABLE_CENTER_X, TABLE_SIZE
+
+HOVER = 0.08  # m above an object's top where an empty hand waits
+CARRY_CLEARANCE = 0.04  # m between a carried object's bottom and the top of what it is moved over
+TRAVEL_MARGIN = 0.05  # m above the tallest obstacle while travelling
+LIFT_HEIGHT = 0.12  # m
+MAX_HEIGHT = 0.55  # m: the highest the grip site is sent
+REACH = (0.22, 0.82)  # m: horizontal distance from the robot base the hand can work at, pointing down
+ZONES = {"left": -1.0, "right": 1.0}  # sign of y
+ZONE_X, ZONE_Y = (0.28, 0.72), (0.06, 0.34)  # free-spot search region of a table part (|y|)
+EMPTY_ZONE_HEIGHT = 0.20
+MIN_SPOT_CLEARANCE = 0.008
+WEIGH_SECONDS = 0.4  # the scale averages the wrist force this long
+PRESS_DEPTH = 0.003  # m the set-point goes below the landing point of a lowered object  # m between a placed footprint and its neighbours
+BUDGET = {"move": 500, "approach": 300, "lift": 120, "lower": 200}
+TABLE_LO = np.array([TABLE_CENTER_X - TABLE_SIZE[0] / 2, -TABLE_SIZE[1] / 2])
+TABLE_HI = np.array([TABLE_CENTER_X + TABLE_SIZE[0] / 2, TABLE_SIZE[1] / 2])
+
+
+def _ok(steps: int, **kw) -> PrimitiveResult:
+    return PrimitiveResult(success=True, control_steps=steps, **kw)
+
+
+def _fail(reason: str, steps: int = 0, **kw) -> PrimitiveResult:
+    return PrimitiveResult(success=False, reason=reason, control_steps=steps, **kw)
+
+
+class _Budget:
+    """Counts control steps across the legs of one primitive."""
+
+    def __init__(self, total: int) -> None:
+        self.left, self.used = total, 0
+
+    def spend(self, steps: int) -> None:
+        self.left -= steps
+        self.used += steps
+
+
+def _top_of_others(sim: Simulation, exclude: set[int]) -> float:
+    tops = [sim.aabb(i)[1][2] for i in range(sim.count) if i not in exclude]
+    return max(tops, default=0.0)
+
+
+def _carry(sim: Simulation, held: int | None) -> tuple[np.ndarray, float]:
+    """(held object's origin minus the grip site, in xy; how far its bottom hangs below the grip site)."""
+    if held is None:
+        return np.zeros(2), 0.0
+    eef = sim.robot.eef_pose()[0]
+    return sim.pose(held)[0][:2] - eef[:2], float(eef[2] - sim.aabb(held)[0][2])
+
+
+def _reachable(xy: np.ndarray) -> bool:
+    return REACH[0] <= float(np.hypot(*xy)) <= REACH[1]
+
+
+def _go(sim: Simulation, position, rotation, budget: _Budget, **kw) -> bool:
+    if budget.left <= 0:
+        return False
+    outcome = sim.robot.move_to(position, rotation, budget=budget.left, **kw)
+    budget.spend(outcome.control_steps)
+    return outcome.reached or outcome.stopped
+
+
+def _travel(sim: Simulation, goal_xy: np.ndarray, goal_z: float, rotation, budget: _Budget, exclude: set[int],
+            hang: float) -> bool:
+    """Rise to a safe height, cross to above ``goal_xy`` (turning to ``rotation``), descend to ``goal_z``."""
+    eef = sim.robot.eef_pose()[0]
+    safe = min(MAX_HEIGHT, max(eef[2], goal_z, _top_of_others(sim, exclude) + hang + TRAVEL_MARGIN))
+    legs = []
+    if np.hypot(*(goal_xy - eef[:2])) > 0.005:
+        if safe - eef[2] > 0.005:
+            legs.append(((eef[0], eef[1], safe), None))
+        legs.append(((goal_xy[0], goal_xy[1], safe), rotation))
+    legs.append(((goal_xy[0], goal_xy[1], goal_z), rotation))
+    return all(_go(sim, p, r, budget) for p, r in legs)
+
+
+def _still_held(sim: Simulation, held: int | None) -> bool:
+    return held is None or sim.held_object() == held
+
+
+def _footprint_radius(sim: Simulation, i: int) -> float:
+    lo, hi = sim.aabb(i)
+    return float(np.hypot(*(hi[:2] - lo[:2])) / 2)
+
+
+def free_spot(sim: Simulation, side: str, held: int) -> np.ndarray | None:
+    """The point of a table part farthest from every other object's footprint (a grid search), where the
+    held object's footprint fits with ``MIN_SPOT_CLEARANCE``; None if nowhere."""
+    radius = _footprint_radius(sim, held)
+    boxes = [sim.aabb(i) for i in range(sim.count) if i != held]
+    sign = ZONES[side]
+    best, best_key = None, None
+    for x in np.arange(ZONE_X[0], ZONE_X[1] + 1e-9, 0.02):
+        for y_abs in np.arange(ZONE_Y[0], ZONE_Y[1] + 1e-9, 0.02):
+            point = np.array([x, sign * y_abs])
+            gap = min((float(np.linalg.norm(np.maximum(0.0, np.maximum(lo[:2] - point, point - hi[:2])))) for lo, hi in boxes),
+                      default=1.0) - radius
+            key = (round(min(gap, 0.06), 3), -float(np.hypot(x - 0.5, y_abs - 0.19)))
+            if gap >= MIN_SPOT_CLEARANCE and (best_key is None or key > best_key):
+                best, best_key = point, key
+    return best
+
+
+# -- the primitives ---------------------------------------------------------------------------------
+
+
+def move(sim: Simulation, action: Action) -> PrimitiveResult:
+    """Fly over an object (a carried object's origin over the target's) or to a free spot of a table part."""
+    held = sim.held_object()
+    offset, hang = _carry(sim, held)
+    budget = _Budget(BUDGET["move"])
+    if action.side:
+        if action.side not in ZONES:
+            return _fail("bad_target")
+        if held is None:
+            goal_xy, goal_z = np.array([0.5, ZONES[action.side] * 0.165]), EMPTY_ZONE_HEIGHT
+        else:
+            spot = free_spot(sim, action.side, held)
+            if spot is None:
+                return _fail("unreachable")
+            goal_xy, goal_z = spot - offset, hang + CARRY_CLEARANCE
+    else:
+        if not 0 <= action.target < sim.count or action.target == held:
+            return _fail("bad_target")
+        top = sim.aabb(action.target)[1][2]
+        goal_xy = sim.pose(action.target)[0][:2] - offset
+        goal_z = top + (CARRY_CLEARANCE + hang if held is not None else HOVER)
+    if not _reachable(goal_xy + offset):
+        return _fail("unreachable")
+    exclude = {held} if held is not None else set()
+    if not _travel(sim, goal_xy, min(goal_z, MAX_HEIGHT), None, budget, exclude, hang):
+        return _fail("object_dropped" if not _still_held(sim, held) else "timeout", budget.used)
+    if not _still_held(sim, held):
+        return _fail("object_dropped", budget.used)
+    return _ok(budget.used)
+
+
+def _touches_anything(sim: Simulation, allowed: int | None = None) -> bool:
+    """Whether the hand touches anything (other than ``allowed``)."""
+    hand = (FINGER_1, FINGER_2, ROBOT)
+    return any((a in hand) != (b in hand) and allowed not in (a, b) for a, b in sim.touching())
+
+
+def approach(sim: Simulation, action: Action) -> PrimitiveResult:
+    """Bring the open, pre-shaped gripper to a grasp of the target that fits its shape (side or rim)."""
+    if sim.held_object() is not None:
+        return _fail("hand_full")
+    i = action.target
+    if not 0 <= i < sim.count:
+        return _fail("bad_target")
+    slot = sim.world.slots[sim.slots[i]]
+    if slot.grasp is None or not sim.scene.objects[i].pickupable:
+        return _fail("ungraspable")
+    position, _ = sim.pose(i)
+    obstacles = [tuple(b[:2] for b in sim.aabb(j)) for j in range(sim.count) if j != i]
+    grasp = plan_grasp(slot.grasp, position, sim.yaw(i), obstacles, (TABLE_LO, TABLE_HI))
+    if not _reachable(grasp.position[:2]):
+        return _fail("unreachable")
+    sim.grasps[i] = grasp
+    robot, budget = sim.robot, _Budget(BUDGET["approach"])
+    robot.data.ctrl[robot.finger_actuators] = (grasp.opening / 2, -grasp.opening / 2)
+    rotation = gripper_down(grasp.yaw)
+    hover = sim.aabb(i)[1][2] + HOVER
+    if not _travel(sim, grasp.position[:2], hover, rotation, budget, set(), 0.0):
+        return _fail("timeout", budget.used)
+    if _touches_anything(sim):
+        return _fail("collision", budget.used)
+    fast_to = grasp.position + np.array([0.0, 0.0, 0.03])
+    if not _go(sim, fast_to, rotation, budget, stop=lambda: _touches_anything(sim)):
+        return _fail("timeout", budget.used)
+    if not _go(sim, grasp.position, rotation, budget, speed=sim.robot.limits.slow_speed,
+               stop=lambda: _touches_anything(sim, allowed=i)):
+        return _fail("timeout", budget.used)
+    if _touches_anything(sim, allowed=i):
+        return _fail("collision", budget.used)
+    return _ok(budget.used)
+
+
+def close_gripper(sim: Simulation, action: Action) -> PrimitiveResult:
+    """Close the fingers with the grip force; fails with ``grasp_missed`` if nothing ends up between them."""
+    steps = sim.robot.actuate_gripper(True)
+    sim.robot.hold(2)
+    if sim.held_object() is None:
+        return _fail("grasp_missed", steps + 2)
+    return _ok(steps + 2)
+
+
+def open_gripper(sim: Simulation, action: Action) -> PrimitiveResult:
+    """Open the fingers fully and wait for a released object to come to rest."""
+    held = sim.held_object()
+    steps = sim.robot.actuate_gripper(False)
+    if held is not None:
+        for _ in range(CONTROL_HZ):
+            sim.robot.hold(1)
+            steps += 1
+            if sim.speed(held) < 0.005:
+                break
+    return _ok(steps)
+
+
+def lift(sim: Simulation, action: Action) -> PrimitiveResult:
+    """Raise the hand by ``LIFT_HEIGHT``; with an object it must still be held at the top."""
+    held = sim.held_object()
+    if held is None:
+        return _fail("nothing_held")
+    eef = sim.robot.eef_pose()[0]
+    budget = _Budget(BUDGET["lift"])
+    ok = _go(sim, (eef[0], eef[1], min(MAX_HEIGHT, eef[2] + LIFT_HEIGHT)), None, budget)
+    if not _still_held(sim, held):
+        return _fail("object_dropped", budget.used)
+    return _ok(budget.used) if ok else _fail("timeout", budget.used)
+
+
+def lower(sim: Simulation, action: Action) -> PrimitiveResult:
+    """Lower the held object until it touches its support (the table or the object underneath)."""
+    held = sim.held_object()
+    if held is None:
+        return _fail("nothing_held")
+    lo, hi = sim.aabb(held)
+    under = [j for j in range(sim.count) if j != held and np.all(sim.aabb(j)[0][:2] < hi[:2])
+             and np.all(sim.aabb(j)[1][:2] > lo[:2])]
+    support = max((sim.aabb(j)[1][2] for j in under), default=0.0)
+    eef = sim.robot.eef_pose()[0]
+    hang = eef[2] - lo[2]
+    budget = _Budget(BUDGET["lower"])
+
+    def landed() -> bool:
+        return bool(sim.contacts_of(held) - {FINGER_1, FINGER_2, ROBOT})
+
+    fast_z = support + hang + 0.02
+    if eef[2] > fast_z:
+        _go(sim, (eef[0], eef[1], fast_z), None, budget, stop=landed)
+    if not landed():  # search for the support slowly, down to 1 cm below the table top
+        outcome = sim.robot.move_to((eef[0], eef[1], hang - 0.01), None, budget=budget.left,
+                                    speed=sim.robot.limits.slow_speed, stop=landed)
+        budget.spend(outcome.control_steps)
+    if not landed():
+        return _fail("object_dropped" if not _still_held(sim, held) else "timeout", budget.used)
+    sim.robot.target_position = sim.robot.target_position - np.array([0.0, 0.0, PRESS_DEPTH])
+    sim.robot.hold(3)  # press lightly, so the contact is established and not a bounce
+    budget.spend(3)
+    return _ok(budget.used)
+
+
+def _wait_still(sim: Simulation, limit_steps: int) -> int:
+    for steps in range(1, limit_steps + 1):
+        sim.robot.hold(1)
+        if sim.robot.eef_speed() < 0.003:
+            return steps
+    return limit_steps
+
+
+def weigh(sim: Simulation, action: Action) -> PrimitiveResult:
+    """Hold still and read the wrist scale: the load difference to the empty-hand tare, in grams."""
+    steps = _wait_still(sim, 12)
+    samples = sim.robot.still_reading(WEIGH_SECONDS)
+    grams = sim.scale.grams(samples)
+    steps += int(round(WEIGH_SECONDS * CONTROL_HZ))
+    held = sim.held_object()
+    if held is None:
+        return _fail("nothing_held", steps, measured="weight", value=grams)
+    sim.measured["weight"][held] = grams
+    return _ok(steps, measured="weight", value=grams)
+
+
+def squeeze(sim: Simulation, action: Action) -> PrimitiveResult:
+    """Close on the object between the fingers at two force levels; stiffness from the finger closure."""
+    robot, settings = sim.robot, sim.squeeze_settings
+    openings, steps = [], 0
+    for force in (settings.low_force, settings.high_force):
+        robot.set_grip_force(force)
+        steps += robot.actuate_gripper(True, min_steps=4)
+        robot.hold(2)
+        steps += 2
+        openings.append(robot.opening() + float(sim.rng.normal(0.0, settings.encoder_std_m)))
+    robot.set_grip_force(robot.limits.grip_force)
+    held = sim.held_object()
+    if held is None:
+        return _fail("grasp_missed", steps)
+    k = stiffness_from_squeeze(settings.low_force, settings.high_force, *openings)
+    if not math.isfinite(k):
+        return _fail("grasp_missed", steps)
+    value = round(k, 1)
+    sim.measured["stiffness"][held] = value
+    return _ok(steps, measured="stiffness", value=value)
+
+
+PRIMITIVE_FUNCTIONS = {"move": move, "approach": approach, "close_gripper": close_gripper, "open_gripper": open_gripper,
+                       "lift": lift, "lower": lower, "weigh": weigh, "squeeze": squeeze}
+
+
+def execute(sim: Simulation, action: Action) -> PrimitiveResult:
+    """Run ``action`` on ``sim``."""
+    if action.primitive not in PRIMITIVE_FUNCTIONS:
+        return _fail("bad_target")
+    return PRIMITIVE_FUNCTIONS[action.primitive](sim, action)

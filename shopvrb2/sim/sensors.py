@@ -1,0 +1,70 @@
+"""Sensor models: the wrist force/torque scale and the gripper's squeeze stiffness estimate, with noise.
+
+Both read physical quantities of the simulation (the wrist force sensor, the finger joint positions under
+two actuator force limits) and add seeded noise and bias, so an agent's measurement is as good as a real
+robot's, not a lookup of the answer.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from shopvrb2.sim.robot import GRAVITY
+
+
+@dataclass(frozen=True)
+class ScaleNoise:
+    """Wrist-scale errors. Defaults reproduce a real Panda's ±10 % over 0–200 g (CLIER paper).
+
+    ``sample_std_n``: white noise per force sample (N); ``offset_std_g``: a per-episode zero offset (g);
+    ``gain_std``: a per-episode relative gain error. Set all to 0 for an ideal scale.
+    """
+
+    sample_std_n: float = 0.1
+    offset_std_g: float = 1.5
+    gain_std: float = 0.01
+
+
+@dataclass(frozen=True)
+class SqueezeSettings:
+    """The two grip-force levels of a squeeze (N per finger) and the finger encoder noise (m)."""
+
+    low_force: float = 10.0
+    high_force: float = 30.0
+    encoder_std_m: float = 2e-6
+
+
+class WristScale:
+    """Turns wrist force samples into a mass: the vertical load minus the empty-hand tare, in grams."""
+
+    def __init__(self, noise: ScaleNoise, rng: np.random.Generator) -> None:
+        self.noise, self.rng = noise, rng
+        self.offset_g = float(rng.normal(0.0, noise.offset_std_g)) if noise.offset_std_g else 0.0
+        self.gain = 1.0 + (float(rng.normal(0.0, noise.gain_std)) if noise.gain_std else 0.0)
+        self.tare_n = 0.0
+
+    def _vertical_load(self, samples: np.ndarray) -> float:
+        z = samples[:, 2]
+        if self.noise.sample_std_n:
+            z = z + self.rng.normal(0.0, self.noise.sample_std_n, size=z.shape)
+        return float(z.mean())
+
+    def tare(self, samples: np.ndarray) -> None:
+        """Zero the scale on samples taken with the hand empty and still."""
+        self.tare_n = self._vertical_load(samples)
+
+    def grams(self, samples: np.ndarray) -> float:
+        """The held mass (g) from samples taken while the arm holds still."""
+        load = self._vertical_load(samples) - self.tare_n
+        return round(self.gain * load / GRAVITY * 1000.0 + self.offset_g, 1)
+
+
+def stiffness_from_squeeze(low_force: float, high_force: float, opening_low: float, opening_high: float) -> float:
+    """Contact stiffness (N/m) from the finger openings at two grip forces: two contacts in series, so the
+    opening shrinks by 2·ΔF/k."""
+    closure = opening_low - opening_high
+    if closure <= 0:
+        return float("inf")
+    return 2.0 * (high_force - low_force) / closure

@@ -1,0 +1,172 @@
+"""One scene under manipulation: the staged world, the robot, its sensors, and the ground-truth state.
+
+:class:`Simulation` is the closed loop's physical half. ``reset(scene, seed)`` restores the episode's exact
+initial state (the scene's settled poses, a clean ``MjData`` including the solver's warm start, fresh sensor
+noise from the seed), :func:`shopvrb2.sim.primitives.execute` runs one primitive on it, and
+:meth:`Simulation.object_states` / :meth:`Simulation.robot_state` give the keyframe state with the scene-graph
+heuristics, all computed from contacts and poses of the simulator.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from shopvrb2.records import ObjectState, RobotState, Scene
+from shopvrb2.sim.robot import PHYSICS_HZ, MotionLimits, Robot
+from shopvrb2.sim.sensors import ScaleNoise, SqueezeSettings, WristScale
+from shopvrb2.world.assembly import World
+from shopvrb2.world.staging import stage_scene, world_aabb
+
+TABLE, FINGER_1, FINGER_2, ROBOT, OTHER = -1, -2, -3, -4, -5
+APPROACH_RADIUS = 0.015  # m: the grip site within this of a grasp point counts as "approached"
+START_SETTLE_STEPS = 4  # control steps before the first keyframe, so every contact is established
+DEFAULT_SCALE_NOISE, DEFAULT_SQUEEZE, DEFAULT_LIMITS = ScaleNoise(), SqueezeSettings(), MotionLimits()
+TARE_SECONDS = 0.5  # the empty-hand scale zero is averaged over this long at the start
+
+
+class Simulation:
+    """The physics of one episode at a time on a pooled world (reuse it across episodes)."""
+
+    def __init__(self, world: World, *, scale_noise: ScaleNoise = DEFAULT_SCALE_NOISE,
+                 squeeze: SqueezeSettings = DEFAULT_SQUEEZE, limits: MotionLimits = DEFAULT_LIMITS) -> None:
+        self.world, self.model = world, world.model
+        self.data = world.new_data()
+        self.robot = Robot(world, self.data, limits)
+        self.scale_noise, self.squeeze_settings = scale_noise, squeeze
+        self.scene: Scene | None = None
+        self.slots: list[int] = []
+        self.measured: dict[str, dict[int, float]] = {"weight": {}, "stiffness": {}}
+        self.rng = np.random.default_rng(0)
+        self.scale = WristScale(scale_noise, self.rng)
+        self._owner = np.full(self.model.ngeom, OTHER, dtype=np.int64)
+        self.grasps: dict[int, object] = {}  # object index → the GraspPose of the last approach
+
+    # -- episode ----------------------------------------------------------------------------------
+
+    def reset(self, scene: Scene, seed: int) -> None:
+        """Stage ``scene`` at its settled poses with the robot at home; sensor noise comes from ``seed``."""
+        self.scene = scene
+        self.slots = stage_scene(self.world, self.data, scene)
+        self.robot.reset()
+        owner = self._owner
+        owner[:] = OTHER
+        owner[self.world.robot_geoms] = ROBOT
+        owner[self.robot.finger_geoms[0]] = FINGER_1
+        owner[self.robot.finger_geoms[1]] = FINGER_2
+        owner[self.world.table_geoms] = TABLE
+        for i, slot in enumerate(self.slots):
+            owner[self.world.slots[slot].collision_geoms] = i
+        self.measured = {"weight": {}, "stiffness": {}}
+        self.grasps = {}
+        self.rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([seed, 0x5CA1E])))
+        self.scale = WristScale(self.scale_noise, self.rng)
+        self.robot.hold(START_SETTLE_STEPS)
+        self.scale.tare(self.robot.still_reading(TARE_SECONDS))
+        self.robot.physics_steps = 0
+
+    @property
+    def sim_time(self) -> float:
+        return self.robot.physics_steps / PHYSICS_HZ
+
+    # -- ground-truth state -----------------------------------------------------------------------
+
+    @property
+    def count(self) -> int:
+        return len(self.slots)
+
+    def pose(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        slot = self.world.slots[self.slots[i]]
+        return self.data.qpos[slot.qpos : slot.qpos + 3].copy(), self.data.qpos[slot.qpos + 3 : slot.qpos + 7].copy()
+
+    def yaw(self, i: int) -> float:
+        rot = self.data.xmat[self.world.slots[self.slots[i]].body].reshape(3, 3)
+        return math.atan2(rot[1, 0], rot[0, 0])
+
+    def aabb(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        return world_aabb(self.world, self.data, self.slots[i])
+
+    def speed(self, i: int) -> float:
+        slot = self.world.slots[self.slots[i]]
+        return float(np.linalg.norm(self.data.qvel[slot.qvel : slot.qvel + 3]))
+
+    def touching(self) -> set[tuple[int, int]]:
+        """Unordered owner pairs in contact now (object indices, or TABLE / FINGER_1 / FINGER_2 / ROBOT)."""
+        n = self.data.ncon
+        if n == 0:
+            return set()
+        geoms = np.stack([self.data.contact.geom1[:n], self.data.contact.geom2[:n]], axis=1)
+        dist = self.data.contact.dist[:n]
+        owners = self._owner[geoms[dist < 1e-3]]
+        return {(min(a, b), max(a, b)) for a, b in owners.tolist()}
+
+    def contacts_of(self, i: int, pairs: set[tuple[int, int]] | None = None) -> set[int]:
+        """What object ``i`` touches (other owners)."""
+        pairs = self.touching() if pairs is None else pairs
+        return {b if a == i else a for a, b in pairs if i in (a, b) and a != b}
+
+    def held_object(self, pairs: set[tuple[int, int]] | None = None) -> int | None:
+        """The object touched by both fingers, if any."""
+        pairs = self.touching() if pairs is None else pairs
+        for i in range(self.count):
+            touch = self.contacts_of(i, pairs)
+            if FINGER_1 in touch and FINGER_2 in touch:
+                return i
+        return None
+
+    def is_raised(self, i: int, pairs: set[tuple[int, int]] | None = None) -> bool:
+        """Held and touching nothing else: lifted off whatever supported it."""
+        touch = self.contacts_of(i, pairs)
+        return FINGER_1 in touch and FINGER_2 in touch and not (touch - {FINGER_1, FINGER_2, ROBOT})
+
+    def rests_on(self, top: int, bottom: int, pairs: set[tuple[int, int]] | None = None) -> bool:
+        """``top`` touches ``bottom`` from above and is not held."""
+        touch = self.contacts_of(top, pairs)
+        return bottom in touch and not ({FINGER_1, FINGER_2} & touch) and self.pose(top)[0][2] > self.pose(bottom)[0][2]
+
+    def approached(self, i: int, opening_min: float = 0.02) -> bool:
+        """The open gripper is at a feasible grasp of ``i``: the grip site near the planned grasp point."""
+        grasp = self.grasps.get(i)
+        if grasp is None or self.robot.opening() < opening_min:
+            return False
+        return bool(np.linalg.norm(self.robot.eef_pose()[0] - grasp.position) < APPROACH_RADIUS)
+
+    def gripper_over(self, i: int) -> bool:
+        lo, hi = self.aabb(i)
+        p = self.robot.eef_pose()[0]
+        return bool(lo[0] <= p[0] <= hi[0] and lo[1] <= p[1] <= hi[1] and p[2] > hi[2])
+
+    def object_states(self) -> list[ObjectState]:
+        """The scene graph's physical part: poses, boxes, heuristics and the measured properties."""
+        pairs = self.touching()
+        held = self.held_object(pairs)
+        states = []
+        for i in range(self.count):
+            pos, quat = self.pose(i)
+            lo, hi = self.aabb(i)
+            states.append(ObjectState(
+                index=i, position=tuple(pos.tolist()), orientation=tuple(quat.tolist()), aabb_min=tuple(lo.tolist()),
+                aabb_max=tuple(hi.tolist()), in_gripper=held == i, approached=held != i and self.approached(i),
+                raised=held == i and self.is_raised(i, pairs), gripper_over=self.gripper_over(i),
+                weight_g=self.measured["weight"].get(i), stiffness=self.measured["stiffness"].get(i)))
+        return states
+
+    def robot_state(self) -> RobotState:
+        pos, rot = self.robot.eef_pose()
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, rot.flatten())
+        return RobotState(eef_position=tuple(pos.tolist()), eef_orientation=tuple(quat.tolist()),
+                          gripper_opening=self.robot.opening(), wrist_force=tuple(self.robot.wrist_force().tolist()),
+                          arm_qpos=self.data.qpos[self.world.arm_qpos].tolist())
+
+    def state_digest(self) -> bytes:
+        """The exact physical state (qpos, qvel, warm start, actuator state) as bytes, for determinism checks."""
+        d = self.data
+        return b"".join(np.ascontiguousarray(a).tobytes() for a in (d.qpos, d.qvel, d.qacc_warmstart, d.ctrl, d.act))
+
+    def off_table(self) -> list[int]:
+        """Objects that fell off the table (origin below the table top by more than 5 cm)."""
+        return [i for i in range(self.count) if self.pose(i)[0][2] < -0.05]
+

@@ -1,0 +1,64 @@
+"""The oracle closes the loop on every family; demonstrations are deterministic; the gym env passes check_env."""
+
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import shopvrb2
+from shopvrb2.generators.config import SceneSettings
+from shopvrb2.generators.demonstrations import demonstrate
+from shopvrb2.generators.scenes import SceneGenerator
+from shopvrb2.generators.templates import builtin_templates
+from shopvrb2.io.dataset import load_sequences
+from shopvrb2.sim.simulation import Simulation
+
+
+@pytest.fixture(scope="module")
+def generator():
+    return SceneGenerator("shop-vrb2", SceneSettings())
+
+
+@pytest.fixture(scope="module")
+def sim(generator):
+    return Simulation(generator.world)
+
+
+@pytest.mark.parametrize("family", [t.family for t in builtin_templates()])
+def test_oracle_completes_an_episode_of_every_family(generator, sim, family):
+    template = {t.family: t for t in builtin_templates()}[family]
+    outcomes = []
+    for index in range(3):  # the first of up to three seeded scenes that the oracle completes
+        scene = generator.make(100 + index, 11, "train", template)
+        demo = demonstrate(sim, scene, seed=index)
+        outcomes.append(f"{demo.outcome} {demo.reason}")
+        if demo.success:
+            break
+    assert demo.success, outcomes
+    assert 4 <= demo.primitives <= 46
+    assert demo.keyframes[0].action.primitive == "START"
+
+
+def test_same_episode_and_seed_give_the_same_trajectory(generator, sim):
+    scene = generator.make(7, 3, "train", builtin_templates()[0])
+    first, second = demonstrate(sim, scene, seed=9), demonstrate(sim, scene, seed=9)
+    assert first.digest == second.digest and first.keyframes == second.keyframes
+    other = Simulation(generator.world)  # a fresh MjData gives the same bytes
+    assert demonstrate(other, scene, seed=9).digest == first.digest
+
+
+def test_generated_sequences_are_linked_to_their_scenes(small_dataset):
+    scenes = {s.scene_id: s for s in shopvrb2.load(small_dataset, "train")}
+    episodes = load_sequences(small_dataset, "train")
+    assert set(episodes) == set(scenes)
+    for scene_id, keyframes in episodes.items():
+        assert [k.step for k in keyframes] == list(range(len(keyframes)))
+        assert keyframes[0].image.bytes[:4] == b"\x89PNG" and len(keyframes[0].masks) == len(scenes[scene_id].objects)
+
+
+def test_gym_env_passes_check_env(generator):
+    scene = generator.make(3, 5, "train", builtin_templates()[3])
+    env = shopvrb2.make_env(scene, obs_mode="state", max_primitives=3)
+    check_env(env, skip_render_check=True)
+    first = env.reset(seed=4)[0]
+    again = env.reset(seed=4)[0]
+    assert (first["robot"] == again["robot"]).all()
+    env.close()

@@ -1,0 +1,131 @@
+"""Primitives on hand-built scenes: physical grasps, lowering onto a support, weighing, squeezing, heuristics."""
+
+import numpy as np
+import pytest
+
+from shopvrb2.catalog import MATERIALS
+from shopvrb2.records import Action, Scene, SceneObject
+from shopvrb2.sim.primitives import execute
+from shopvrb2.sim.sensors import ScaleNoise
+from shopvrb2.sim.simulation import Simulation
+from shopvrb2.world.assembly import build_world
+from shopvrb2.world.staging import StagedObject, stage
+
+
+def _scene_with(objects: list[dict]) -> Scene:
+    """A hand-built layout as a Scene record holding only what the simulation reads (objects and dataset)."""
+    catalog = build_world("shop-vrb2").object_set.by_key
+    records = []
+    for i, o in enumerate(objects):
+        spec = catalog[o["model"]]
+        records.append(SceneObject.model_construct(
+            index=i, model=o["model"], name=spec.name, size=spec.sizes[0], material=o["material"], colour="red",
+            weight_g=o["weight_g"], stiffness=o.get("stiffness", MATERIALS[o["material"]].stiffness),
+            pickupable=spec.flag("pickupable"), stackable=spec.flag("stackable"), stack_base=spec.flag("stack_base"),
+            position=(o["xy"][0], o["xy"][1], 0.0005), orientation=(1.0, 0.0, 0.0, 0.0)))
+    return Scene.model_construct(scene_id="hand-built", dataset="shop-vrb2", objects=records)
+
+
+@pytest.fixture(scope="module")
+def sim():
+    return Simulation(build_world("shop-vrb2"), scale_noise=ScaleNoise())
+
+
+def act(sim, primitive, target=-1, side=""):
+    return execute(sim, Action(primitive=primitive, target=target, side=side))
+
+
+def test_grasp_holds_through_a_move_and_weigh_reads_the_mass(sim):
+    scene = _scene_with([dict(model="soda_can", material="metal", weight_g=120.0, xy=(0.5, 0.15)),
+                         dict(model="mug3", material="ceramic", weight_g=240.0, xy=(0.45, -0.15))])
+    sim.reset(scene, seed=3)
+    for i, truth in ((0, 120.0), (1, 240.0)):
+        for primitive in ("move", "approach", "close_gripper", "lift"):
+            result = act(sim, primitive, i)
+            assert result.success, (primitive, result.reason)
+        assert sim.held_object() == i and sim.is_raised(i)
+        weighed = act(sim, "weigh")
+        assert weighed.success and abs(weighed.value - truth) < 0.1 * truth
+        assert act(sim, "move", side="left" if i == 0 else "right").success
+        assert sim.held_object() == i, "the friction grasp held through the move"
+        assert act(sim, "lower").success and act(sim, "open_gripper").success
+        assert sim.held_object() is None
+    assert sim.pose(0)[0][1] < 0 < sim.pose(1)[0][1]
+
+
+def test_lower_onto_another_object_ends_resting_on_it(sim):
+    scene = _scene_with([dict(model="mug2", material="ceramic", weight_g=96.0, xy=(0.45, 0.12)),
+                         dict(model="plate1", material="ceramic", weight_g=288.0, xy=(0.55, -0.12))])
+    sim.reset(scene, seed=1)
+    for primitive, target in (("move", 0), ("approach", 0), ("close_gripper", 0), ("lift", 0), ("move", 1),
+                              ("lower", 0), ("open_gripper", -1)):
+        result = act(sim, primitive, target)
+        assert result.success, (primitive, result.reason)
+    sim.robot.hold(20)
+    assert sim.rests_on(0, 1)
+
+
+def test_heuristic_flags_on_known_configurations(sim):
+    scene = _scene_with([dict(model="soda_can", material="metal", weight_g=120.0, xy=(0.5, 0.0))])
+    sim.reset(scene, seed=0)
+    state = sim.object_states()[0]
+    assert not (state.in_gripper or state.approached or state.raised or state.gripper_over)
+    act(sim, "move", 0)
+    assert sim.object_states()[0].gripper_over
+    act(sim, "approach", 0)
+    state = sim.object_states()[0]
+    assert state.approached and not state.in_gripper
+    act(sim, "close_gripper", 0)
+    state = sim.object_states()[0]
+    assert state.in_gripper and not state.raised and not state.approached
+    act(sim, "lift", 0)
+    assert sim.object_states()[0].raised
+
+
+def test_squeeze_orders_a_soft_and_a_hard_object(sim):
+    scene = _scene_with([dict(model="soda_can", material="metal", weight_g=120.0, xy=(0.5, 0.15), stiffness=4.0e4),
+                         dict(model="soda_can", material="rubber", weight_g=120.0, xy=(0.5, -0.15), stiffness=1.5e3)])
+    sim.reset(scene, seed=2)
+    values = []
+    for i in (0, 1):
+        for primitive in ("move", "approach"):
+            assert act(sim, primitive, i).success
+        squeezed = act(sim, "squeeze", i)
+        assert squeezed.success and squeezed.measured == "stiffness"
+        values.append(squeezed.value)
+        assert act(sim, "open_gripper").success
+    assert values[0] > 3 * values[1]
+
+
+def test_failures_are_reported_not_raised(sim):
+    scene = _scene_with([dict(model="plate1", material="ceramic", weight_g=288.0, xy=(0.5, 0.0))])
+    sim.reset(scene, seed=0)
+    assert act(sim, "approach", 0).reason == "ungraspable"
+    assert act(sim, "lift").reason == "nothing_held"
+    assert act(sim, "move", 7).reason == "bad_target"
+    assert act(sim, "close_gripper").reason == "grasp_missed"
+
+
+def test_reset_restores_the_exact_state(sim):
+    scene = _scene_with([dict(model="soda_can", material="metal", weight_g=120.0, xy=(0.5, 0.1))])
+    sim.reset(scene, seed=5)
+    start = sim.state_digest()
+    act(sim, "move", 0)
+    act(sim, "approach", 0)
+    first = sim.state_digest()
+    sim.reset(scene, seed=5)
+    assert sim.state_digest() == start
+    act(sim, "move", 0)
+    act(sim, "approach", 0)
+    assert sim.state_digest() == first
+
+
+def test_staging_realises_stiffness_in_the_contacts():
+    world = build_world("shop-vrb2")
+    data = world.new_data()
+    can = world.slots_by_variant[("soda_can", "medium-sized")][0]
+    stage(world, data, [StagedObject(can, "rubber", "red", 0.12, (0.5, 0.0, 0.0005), 0.0, stiffness=1500.0)])
+    soft = world.model.geom_solref[world.slots[can].collision_geoms[0]].copy()
+    stage(world, data, [StagedObject(can, "metal", "red", 0.12, (0.5, 0.0, 0.0005), 0.0, stiffness=40000.0)])
+    hard = world.model.geom_solref[world.slots[can].collision_geoms[0]]
+    assert soft[0] < 0 and hard[0] < soft[0] < 0 and np.isfinite(hard).all()
