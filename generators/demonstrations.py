@@ -12,10 +12,8 @@ from __future__ import annotations
 import hashlib
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from shopvrb2.generators import oracle
-from shopvrb2.generators.scenes import encode_png, encode_rle
+from shopvrb2.generators.scenes import depth_millimetres, encode_png, encode_rle
 from shopvrb2.programs import Status, execute, graph_from_scene
 from shopvrb2.programs.executor import with_measurement
 from shopvrb2.records import Action, EncodedImage, Keyframe, PrimitiveResult, Scene
@@ -62,7 +60,7 @@ class KeyframeCamera:
         sim = self.sim
         rgb, depth = self.renderer.rgb_depth(sim.data)
         instance = self.renderer.instances_of(self.renderer.geom_ids(sim.data))
-        depth_mm = np.clip(np.round(depth * 1000.0), 0, 65535).astype(np.uint16)
+        depth_mm = depth_millimetres(depth)
         name = f"{scene_id}_{step:03d}"
         return (EncodedImage(bytes=encode_png(rgb, self.compression), path=f"{name}.png"),
                 EncodedImage(bytes=encode_png(depth_mm, self.compression), path=f"{name}_depth.png"),

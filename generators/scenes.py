@@ -44,6 +44,11 @@ def encode_rle(binary: np.ndarray) -> RLEMask:
     return RLEMask(size=(int(rle["size"][0]), int(rle["size"][1])), counts=rle["counts"].decode("ascii"))
 
 
+def depth_millimetres(depth: np.ndarray) -> np.ndarray:
+    """Metric depth (m) as the uint16 millimetres of the depth PNGs (0 = no hit)."""
+    return np.clip(np.round(depth * 1000.0), 0, 65535).astype(np.uint16)
+
+
 def encode_png(image: np.ndarray, compression: int) -> bytes:
     """PNG bytes of an RGB uint8 or a single-channel uint16 image."""
     if image.ndim == 3:
@@ -205,7 +210,7 @@ class SceneGenerator:
         rel = {name: [[j for j in range(len(objects)) if j != i and (positions[j] - positions[i]) @ getattr(dirs, name) > 0]
                       for i in range(len(objects))] for name in ("left", "right", "front", "behind")}
         scene_id = f"{self.dataset}_{split}_{index:06d}"
-        depth_mm = np.clip(np.round(depth * 1000.0), 0, 65535).astype(np.uint16)
+        depth_mm = depth_millimetres(depth)
         return Scene(
             scene_id=scene_id, index=index, dataset=self.dataset, split=split, seed=seed, attempts=attempts,
             objects=objects, camera=self.camera, directions=dirs, relationships=Relationships(**rel),

@@ -55,7 +55,7 @@ class ShopVrb2Env(gym.Env):
         self.observation_space = spaces.Dict(obs)
         self._steps = 0
 
-    def _renderer_(self):
+    def _get_renderer(self):
         if self._renderer is None:
             from shopvrb2.render import SceneRenderer
 
@@ -76,7 +76,7 @@ class ShopVrb2Env(gym.Env):
         return obs
 
     def render_rgbd(self) -> tuple[np.ndarray, np.ndarray]:
-        return self._renderer_().rgb_depth(self.sim.data)
+        return self._get_renderer().rgb_depth(self.sim.data)
 
     def render(self) -> np.ndarray:
         return self.render_rgbd()[0]
