@@ -1,8 +1,10 @@
 """Oracle demonstrations: success per family with the failure reasons, seconds per episode, sequence
-lengths, and the control loop's physics steps per second against raw ``mujoco.mj_step`` on the same model.
+lengths, and the control loop's physics steps per second against raw ``mujoco.mj_step`` on the same model
+(measured in the same worker, on the same staged scenes).
 
-Run: ``.venv/bin/python bench/oracle_episodes.py --episodes 100 [--families stack,weight_single] [--images]``.
-Scenes are generated on the fly (seeded, family-conditioned, as ``shopvrb2 generate`` does).
+Run: ``.venv/bin/python bench/oracle_episodes.py --episodes 100 --workers 2 [--families stack] [--images]``.
+Scenes are generated on the fly (seeded, family-conditioned, as ``shopvrb2 generate`` does); scene
+generation time is not counted in the episode seconds.
 """
 
 from __future__ import annotations
@@ -12,77 +14,118 @@ import collections
 import json
 import statistics
 import time
+from dataclasses import asdict, dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import mujoco
 
 import shopvrb2  # noqa: F401
-from shopvrb2.generators.config import SceneSettings
-from shopvrb2.generators.demonstrations import KeyframeCamera, demonstrate
-from shopvrb2.generators.scenes import SceneGenerator
-from shopvrb2.generators.templates import builtin_templates
-from shopvrb2.sim.simulation import Simulation
+from shopvrb2.parallel import make_executor
+
+CHUNK = 10  # episodes per work item
 
 
-def raw_step_rate(sim: Simulation, scene, steps: int = 2000) -> float:
+@dataclass(frozen=True)
+class Episode:
+    family: str
+    index: int
+    outcome: str
+    reason: str
+    success: bool
+    wall_s: float
+    sim_s: float
+    primitives: int
+    loop_steps_per_s: float
+    raw_steps_per_s: float
+
+
+@lru_cache(maxsize=1)
+def _setup(images: bool):
+    from shopvrb2.generators.config import SceneSettings
+    from shopvrb2.generators.demonstrations import KeyframeCamera
+    from shopvrb2.generators.scenes import SceneGenerator
+    from shopvrb2.sim.simulation import Simulation
+
+    generator = SceneGenerator("shop-vrb2", SceneSettings())
+    sim = Simulation(generator.world)
+    return generator, sim, KeyframeCamera(sim, 320, 240) if images else None
+
+
+def _raw_rate(sim, scene, steps: int = 1000) -> float:
     sim.reset(scene, 0)
     t0 = time.perf_counter()
     mujoco.mj_step(sim.model, sim.data, nstep=steps)
     return steps / (time.perf_counter() - t0)
 
 
+def run_chunk(item: tuple[int, str, int, int, int, bool]) -> list[Episode]:
+    """Episodes ``start``..``start+count`` of one family (runs in a worker)."""
+    from shopvrb2.generators.demonstrations import demonstrate
+    from shopvrb2.generators.templates import builtin_templates
+
+    family_index, extensions, start, count, seed, images = item
+    generator, sim, camera = _setup(images)
+    template = builtin_templates(tuple(e for e in extensions.split(",") if e))[family_index]
+    episodes = []
+    for k in range(start, start + count):
+        index = family_index * 100_000 + k
+        scene = generator.make(index, seed, "train", template)
+        t0 = time.perf_counter()
+        demo = demonstrate(sim, scene, seed * 1_000_003 + index, camera)
+        wall = time.perf_counter() - t0
+        raw = _raw_rate(sim, scene)
+        episodes.append(Episode(template.family, index, demo.outcome, demo.reason, demo.success, wall, demo.sim_seconds,
+                                demo.primitives, demo.physics_steps / wall, raw))
+    return episodes
+
+
 def main() -> None:
+    from shopvrb2.generators.templates import builtin_templates
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=100, help="per family")
-    parser.add_argument("--families", default="", help="comma list (default: the 10 of Table I)")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--families", default="", help="comma list (default: every family loaded)")
     parser.add_argument("--extensions", default="", help="e.g. stiffness")
     parser.add_argument("--images", action="store_true", help="render keyframes (320x240) as generate does")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--out", type=Path, default=Path("bench/results/oracle_episodes.json"))
     args = parser.parse_args()
     templates = builtin_templates(tuple(e for e in args.extensions.split(",") if e))
-    wanted = set(args.families.split(",")) if args.families else None
-    generator = SceneGenerator("shop-vrb2", SceneSettings())
-    sim = Simulation(generator.world)
-    camera = KeyframeCamera(sim, 320, 240) if args.images else None
-    table, reasons, rates, lengths = {}, collections.Counter(), [], collections.defaultdict(list)
-    seconds = collections.defaultdict(list)
-    index = 0
-    for template in templates:
-        if wanted and template.family not in wanted:
-            continue
-        ok = 0
-        for _ in range(args.episodes):
-            scene = generator.make(index, args.seed, "train", template)
-            index += 1
-            t0 = time.perf_counter()
-            demo = demonstrate(sim, scene, args.seed * 1_000_003 + index, camera)
-            wall = time.perf_counter() - t0
-            seconds[template.family].append(wall)
-            lengths[template.family].append(demo.primitives)
-            if demo.physics_steps:
-                rates.append(demo.physics_steps / wall)
-            ok += demo.success
-            if not demo.success:
-                reasons[f"{template.family}: {demo.outcome} {demo.reason}"] += 1
-        table[template.family] = {
-            "episodes": args.episodes, "success": ok / args.episodes,
-            "median_s": round(statistics.median(seconds[template.family]), 3),
-            "primitives_min_median_max": [min(lengths[template.family]), statistics.median(lengths[template.family]),
-                                          max(lengths[template.family])]}
-        print(f"{template.family:28s} {ok}/{args.episodes}  median {table[template.family]['median_s']} s  "
-              f"primitives {table[template.family]['primitives_min_median_max']}", flush=True)
-    raw = statistics.median(raw_step_rate(sim, scene) for _ in range(3))
-    all_seconds = [s for v in seconds.values() for s in v]
+    wanted = set(args.families.split(",")) if args.families else {t.family for t in templates}
+    items = [(f, args.extensions, start, min(CHUNK, args.episodes - start), args.seed, args.images)
+             for f, t in enumerate(templates) if t.family in wanted for start in range(0, args.episodes, CHUNK)]
+    t0 = time.perf_counter()
+    with make_executor("local", args.workers) as pool:
+        episodes = [e for chunk in pool.map_unordered(run_chunk, items) for e in chunk]
+    elapsed = time.perf_counter() - t0
+    by_family = collections.defaultdict(list)
+    for e in sorted(episodes, key=lambda e: e.index):
+        by_family[e.family].append(e)
+    table = {}
+    for family, eps in by_family.items():
+        lengths = [e.primitives for e in eps]
+        table[family] = {"episodes": len(eps), "success": round(sum(e.success for e in eps) / len(eps), 3),
+                         "median_s": round(statistics.median(e.wall_s for e in eps), 2),
+                         "median_sim_s": round(statistics.median(e.sim_s for e in eps), 1),
+                         "primitives_min_median_max": [min(lengths), statistics.median(lengths), max(lengths)]}
+        print(f"{family:28s} {sum(e.success for e in eps)}/{len(eps)}  median {table[family]['median_s']} s "
+              f"(sim {table[family]['median_sim_s']} s)  primitives {table[family]['primitives_min_median_max']}")
+    failures = collections.Counter(f"{e.family}: {e.outcome} {e.reason}".strip() for e in episodes if not e.success)
+    ratio = statistics.median(e.loop_steps_per_s / e.raw_steps_per_s for e in episodes)
     result = {
-        "families": table, "failures": dict(reasons.most_common()),
-        "loop_steps_per_s": round(statistics.median(rates)), "raw_mj_step_per_s": round(raw),
-        "loop_vs_raw": round(statistics.median(rates) / raw, 3),
-        "median_s_per_episode": round(statistics.median(all_seconds), 3),
-        "projected_hours_12000_on_2_workers": round(statistics.mean(all_seconds) * 12000 / 2 / 3600, 2),
-        "images": args.images,
+        "families": table, "failures": dict(failures.most_common()),
+        "loop_vs_raw_median": round(ratio, 3),
+        "loop_steps_per_s_median": round(statistics.median(e.loop_steps_per_s for e in episodes)),
+        "raw_mj_step_per_s_median": round(statistics.median(e.raw_steps_per_s for e in episodes)),
+        "median_s_per_episode": round(statistics.median(e.wall_s for e in episodes), 3),
+        "episodes_per_s_all_workers": round(len(episodes) / elapsed, 3),
+        "projected_hours_12000_scenes_with_demos": round(12000 / (len(episodes) / elapsed) / 3600, 2),
+        "workers": args.workers, "images": args.images, "seed": args.seed,
+        "episodes": [asdict(e) for e in episodes if not e.success],
     }
-    print(json.dumps(result, indent=2))
+    print(json.dumps({k: v for k, v in result.items() if k not in ("families", "episodes")}, indent=2))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2) + "\n")
 

@@ -16,11 +16,18 @@ from shopvrb2.records import Action
 from shopvrb2.sim.checks import on_side
 from shopvrb2.sim.simulation import Simulation
 
-OVER_TOLERANCE = 0.02  # m: a carried object's origin this close to the lower object's counts as above it
+OVER_TOLERANCE = 0.02
+PUT_DOWN_GAP = 0.01  # m  # m: a carried object's origin this close to the lower object's counts as above it
 
 
 def _act(primitive: str, target: int = -1, side: str = "") -> Action:
     return Action(primitive=primitive, target=target, side=side)
+
+
+def _put_down(sim: Simulation, i: int) -> bool:
+    """Whether object ``i`` sits on what is under it (its bottom within 1 cm of that surface)."""
+    lo, hi = sim.aabb(i)
+    return bool(lo[2] - sim.support_height(lo, hi, exclude=i) < PUT_DOWN_GAP)
 
 
 def _free_hand(sim: Simulation, held: int) -> Action:
@@ -51,9 +58,9 @@ def _move_to(sim: Simulation, side: str, targets: list[int], held: int | None) -
     if held is not None and held not in targets:
         return _free_hand(sim, held)
     if held is not None:
-        if sim.is_raised(held):
-            return _act("lower", held) if on_side(sim, held, side) else _act("move", side=side)
-        return _act("open_gripper") if on_side(sim, held, side) else _act("lift", held)
+        if on_side(sim, held, side):
+            return _act("open_gripper") if _put_down(sim, held) else _act("lower", held)
+        return _act("move", side=side) if sim.is_raised(held) else _act("lift", held)
     remaining = [t for t in targets if not on_side(sim, t, side)]
     return _reach(sim, remaining[0]) if remaining else None
 
@@ -80,6 +87,8 @@ def next_action(sim: Simulation, result: ExecutionResult) -> Action | None:
     """The oracle's next primitive for the executor's ``result`` (None: the goal is reached as far as the
     oracle can tell, or the result needs no action)."""
     held = sim.held_object()
+    if held is None and sim.robot.closing():
+        return _act("open_gripper")  # closed on air, or one finger still touches what was just put down
     if result.status == Status.SUBGOAL:
         return _measure(sim, result.subgoal_target, result.subgoal, held)
     if result.status != Status.GOAL:

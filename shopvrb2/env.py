@@ -19,7 +19,7 @@ import numpy as np
 from gymnasium import spaces
 
 from shopvrb2.records import PRIMITIVES, Action, Scene
-from shopvrb2.sim.checks import goal_achieved
+from shopvrb2.sim.checks import goal_achieved, goal_holds
 from shopvrb2.sim.primitives import execute
 from shopvrb2.sim.simulation import Simulation
 from shopvrb2.world.assembly import build_world
@@ -93,7 +93,8 @@ class ShopVrb2Env(gym.Env):
         side = ("left", "right")[target - MAX_OBJECTS] if target >= MAX_OBJECTS else ""
         result = execute(self.sim, Action(primitive=primitive, target=-1 if side else target, side=side))
         self._steps += 1
-        success = bool(self.scene.goal) and goal_achieved(self.sim, self.scene.goal, list(self.scene.target))
+        goal, target = self.scene.goal, list(self.scene.target)
+        success = bool(goal) and goal_holds(self.sim, goal, target) and goal_achieved(self.sim, goal, target)
         info = {"result": result.model_dump(), "success": success}
         truncated = self._steps >= self.max_primitives and not success
         return self._observation(), float(success), success, truncated, info

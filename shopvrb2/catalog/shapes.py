@@ -78,6 +78,7 @@ class GraspGeometry:
 #: Widest outer span grasped from the side: the Panda hand opens 80 mm and each finger needs 7 mm clearance.
 SIDE_GRASP_MAX_WIDTH = 0.066
 RIM_GRIP_DEPTH = 0.016  # the finger pad's centre sits this far below the rim
+SIDE_GRIP_DEPTH = 0.024  # ... this far below the top in a side grasp: the palm stays 7 mm above the top
 
 
 @dataclass(frozen=True)
@@ -243,7 +244,7 @@ def vessel(*, scale: float, profile: Sequence[Sequence[float]], thickness: float
             collision.append(_box(extents, center))
         extent_x = radius + x_out
     if 2 * radius <= SIDE_GRASP_MAX_WIDTH and not handle and not stem:
-        grasp = GraspGeometry("side", grip_z=max(height - 0.025, height / 2), width=2 * radius)
+        grasp = GraspGeometry("side", grip_z=max(height - SIDE_GRIP_DEPTH, height / 2), width=2 * radius)
     else:
         rim_radius = float(outer[-1, 0]) - t / 2
         grasp = GraspGeometry("rim", grip_z=height - min(RIM_GRIP_DEPTH, 0.6 * height), width=t, radius=rim_radius,
@@ -282,7 +283,7 @@ def box(*, scale: float, length: float, width: float, height: float, lid_height:
         visual.append(_mesh_part(_box_mesh((L, W, lid_h), (0, 0, body_h + lid_h / 2)), Tint(**lid) if lid else None))
     grasp = None
     if min(L, W) <= SIDE_GRASP_MAX_WIDTH and H >= 0.02:  # close across the narrower side
-        grasp = GraspGeometry("side", grip_z=max(H - 0.025, H / 2), width=min(L, W),
+        grasp = GraspGeometry("side", grip_z=max(H - SIDE_GRIP_DEPTH, H / 2), width=min(L, W),
                               closing_yaws=(0.0, math.pi) if L <= W else (math.pi / 2, 3 * math.pi / 2))
     return ShapeModel(visual, collision, (L, W, H), grasp)
 
@@ -302,7 +303,7 @@ def cylinder(*, scale: float, diameter: float, height: float, cap_height: float 
     d = 2 * max(r, cap_r)
     grasp = None
     if 2 * r <= SIDE_GRASP_MAX_WIDTH + 0.006 and H >= 0.02:  # a 72 mm thermos still leaves 4 mm per finger
-        grasp = GraspGeometry("side", grip_z=max(body_h - 0.02, H / 2) if cap_h else max(H - 0.025, H / 2), width=2 * r)
+        grasp = GraspGeometry("side", grip_z=max(H - SIDE_GRIP_DEPTH, H / 2), width=2 * max(r, cap_r))
     return ShapeModel(visual, collision, (d, d, H), grasp)
 
 

@@ -8,25 +8,31 @@ from pathlib import Path
 
 import shopvrb2
 from shopvrb2.errors import DatasetFileError
-from shopvrb2.io.dataset import load
+from shopvrb2.io.dataset import load, load_sequences
 from shopvrb2.io.layout import atomic_write_text, claim_output, shard_path
-from shopvrb2.io.manifest import Manifest, ShardEntry, finish_dataset
+from shopvrb2.io.manifest import Manifest, ShardEntry, finish_dataset, read_manifest
 from shopvrb2.io.muble import export_scenes, import_instructions, import_scenes, instructions_to_muble
+from shopvrb2.io.muble_sequences import export_sequences
 from shopvrb2.io.shards import write_shard
 
 _SPLIT_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 
 
 def export_muble(root: Path | str, split: str, out: Path | str) -> Path:
-    """Write one split as ``OUT/<split>_scenes.json``, ``OUT/<split>_instructions.json`` and ``OUT/images/``.
+    """Write one split as ``OUT/<split>_scenes.json``, ``OUT/<split>_instructions.json``, ``OUT/images/`` and,
+    when the dataset has public demonstrations of the split, ``OUT/sequences/<scene id>/sequence.json``.
 
-    Returns the scenes file. Withheld ground truth stays withheld (programs are empty in the export).
+    Returns the scenes file. Withheld ground truth stays withheld (programs are empty in the export, and
+    private demonstrations are not exported).
     """
     scenes = load(root, split)
     path = Path(out) / f"{split}_scenes.json"
     export_scenes(scenes, path, split=split)
     atomic_write_text(path.with_name(f"{split}_instructions.json"),
                       json.dumps(instructions_to_muble(scenes, split), indent=1) + "\n")
+    public = [s for s in read_manifest(root).sequence_shards if s.split == split and not s.path.startswith("private/")]
+    if public:
+        export_sequences(scenes, load_sequences(root, split), Path(out) / "sequences")
     return path
 
 

@@ -8,6 +8,7 @@ when every value is within ``ANSWER_TOLERANCE`` of the truth.
 
 from __future__ import annotations
 
+from shopvrb2.sim.robot import CONTROL_HZ
 from shopvrb2.sim.simulation import Simulation
 
 REST_SPEED = 0.01  # m/s
@@ -20,7 +21,8 @@ def on_side(sim: Simulation, i: int, side: str) -> bool:
     return y < 0 if side == "left" else y > 0
 
 
-def _holds(sim: Simulation, goal: str, target: list[int]) -> bool:
+def goal_holds(sim: Simulation, goal: str, target: list[int]) -> bool:
+    """Whether the final goal holds at this instant."""
     pairs = sim.touching()
     held = sim.held_object(pairs)
     if goal == "pick_up":
@@ -34,13 +36,11 @@ def _holds(sim: Simulation, goal: str, target: list[int]) -> bool:
 
 
 def goal_achieved(sim: Simulation, goal: str, target: list[int]) -> bool:
-    """Whether the final goal holds now and, for placements, still holds a second later."""
-    if not _holds(sim, goal, target):
-        return False
-    if goal == "pick_up":
-        return True
-    sim.robot.hold(int(STABLE_SECONDS * 20))
-    return _holds(sim, goal, target)
+    """Whether the final goal holds: a pick-up now; a placement after ``STABLE_SECONDS`` more of simulated
+    time with the arm holding still (what was put down must stay put)."""
+    if goal != "pick_up":
+        sim.robot.hold(int(STABLE_SECONDS * CONTROL_HZ))
+    return goal_holds(sim, goal, target)
 
 
 def answer_correct(measured: list[float], truth: list[float]) -> bool:

@@ -14,8 +14,14 @@ from shopvrb2.catalog.shapes import GraspGeometry
 PAD_HALF_THICKNESS = 0.004  # the Panda finger pad along the closing axis
 PAD_HALF_WIDTH = 0.008  # ... and across it
 RIM_PAD_GAP = 0.012  # for a rim grasp each pad starts this far from the wall's face
-HOME_YAW = math.pi / 2  # closing-axis heading of the home pose; candidates stay within ±90° of it (joint 7 limits)
+HOME_YAW = math.pi / 2  # closing-axis heading of the home pose, relative to the arm's azimuth (see reference_yaw)
 CANDIDATES = 24  # headings tried for round bodies and rims
+#: The Panda hand's body around the grip site (m): half-length along the closing axis, half-width across it,
+#: and how far above the grip site its bottom is (measured from robosuite's collision mesh).
+HAND_HALF_LENGTH, HAND_HALF_WIDTH, HAND_BOTTOM = 0.104, 0.032, 0.031
+#: The wrist and forearm (links 5–7) reach back from the hand towards the base above this height over the
+#: grip site, within this radius of the line to the base, over this distance.
+FOREARM_BOTTOM, FOREARM_RADIUS, FOREARM_REACH = 0.09, 0.06, 0.2
 
 
 @dataclass(frozen=True)
@@ -26,12 +32,19 @@ class GraspPose:
     yaw: float
     opening: float  # m between the pads' travel positions before closing
     kind: str
-    clearance: float  # m from the pads' swept boxes to the nearest neighbour footprint
+    clearance: float  # m from the pads (and the hand, over tall neighbours) to the nearest neighbour footprint
 
 
-def _wrap_half_turn(yaw: float) -> float:
-    """The equivalent heading (a parallel gripper is symmetric under 180°) closest to ``HOME_YAW``."""
-    return (yaw - HOME_YAW + math.pi / 2) % math.pi - math.pi / 2 + HOME_YAW
+def reference_yaw(point) -> float:
+    """The closing-axis heading the arm reaches at ``point`` with its wrist (joint 7) at the home angle: the
+    base joint turns towards the point and carries the hand's heading with it."""
+    return HOME_YAW + math.atan2(point[1], point[0])
+
+
+def _wrap_half_turn(yaw: float, reference: float) -> float:
+    """The equivalent heading (a parallel gripper is symmetric under 180°) closest to ``reference``, so the
+    wrist stays within ±90° of its home angle, well inside joint 7's limits."""
+    return (yaw - reference + math.pi / 2) % math.pi - math.pi / 2 + reference
 
 
 def _candidates(grasp: GraspGeometry, position: np.ndarray, yaw: float, full_opening: float):
@@ -51,32 +64,56 @@ def _candidates(grasp: GraspGeometry, position: np.ndarray, yaw: float, full_ope
         yield point, heading, opening
 
 
-def _box_distance(point: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
+def box_distance(point: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
     """Distance from a 2-D point to an axis-aligned rectangle (0 inside)."""
     return float(np.linalg.norm(np.maximum(0.0, np.maximum(lo - point, point - hi))))
 
 
-def plan_grasp(grasp: GraspGeometry, position: np.ndarray, yaw: float, obstacles: list[tuple[np.ndarray, np.ndarray]],
-               table_bounds: tuple[np.ndarray, np.ndarray], full_opening: float = 0.08) -> GraspPose:
-    """The candidate grasp whose finger pads keep the most clearance from ``obstacles`` (xy AABBs of the
-    other objects) and the table edge; ties go to the heading closest to the home heading."""
+def hand_outline(point: np.ndarray, axis: np.ndarray, across: np.ndarray) -> list[np.ndarray]:
+    """Corners and edge midpoints of the hand's footprint at a grasp point."""
+    return [point + a * axis * HAND_HALF_LENGTH + c * across * HAND_HALF_WIDTH
+            for a in (-1.0, 0.0, 1.0) for c in (-1.0, 0.0, 1.0) if (a, c) != (0.0, 0.0)]
+
+
+def _forearm_line(point: np.ndarray) -> list[np.ndarray]:
+    """Points of the forearm's footprint: from the grasp point back towards the robot base."""
+    back = -point / max(float(np.linalg.norm(point)), 1e-9)
+    return [point + back * d for d in np.linspace(0.05, FOREARM_REACH, 4)]
+
+
+def plan_grasp(grasp: GraspGeometry, position: np.ndarray, yaw: float,
+               obstacles: list[tuple[np.ndarray, np.ndarray, float]], table_bounds: tuple[np.ndarray, np.ndarray],
+               full_opening: float = 0.08, reach: tuple[float, float] = (0.0, math.inf)) -> GraspPose:
+    """The candidate grasp that keeps the most clearance between the finger pads and ``obstacles`` (xy
+    AABBs and top heights of the other objects) and the table edge, and between the hand and every
+    obstacle taller than the hand's bottom, and between the forearm and every obstacle taller than it
+    hangs; grasp points within ``reach`` (horizontal distance from the base) come first; ties go to the
+    heading that turns the wrist least."""
     best, best_key = None, None
+    grip_z = position[2] + grasp.grip_z
     for point, heading, opening in _candidates(grasp, position, yaw, full_opening):
-        heading = _wrap_half_turn(heading)
+        reference = reference_yaw(point)
+        heading = _wrap_half_turn(heading, reference)
         axis = np.array([math.cos(heading), math.sin(heading)])
         across = np.array([-axis[1], axis[0]])
         clearance = math.inf
+        for lo, hi, top in obstacles:
+            if top > grip_z + HAND_BOTTOM:
+                clearance = min(clearance, *(box_distance(c, lo, hi) for c in hand_outline(point, axis, across)))
+            if top > grip_z + FOREARM_BOTTOM:
+                clearance = min(clearance, *(box_distance(c, lo, hi) - FOREARM_RADIUS for c in _forearm_line(point)))
         for sign in (-1.0, 1.0):
             pad = point + sign * axis * (opening / 2 + PAD_HALF_THICKNESS)
             corners = [pad + c * across * PAD_HALF_WIDTH for c in (-1.0, 1.0)]
-            for lo, hi in obstacles:
-                clearance = min(clearance, *(_box_distance(c, lo, hi) for c in corners))
+            for lo, hi, _top in obstacles:
+                clearance = min(clearance, *(box_distance(c, lo, hi) for c in corners))
             lo, hi = table_bounds
             clearance = min(clearance, *(float(np.min(np.concatenate([c - lo, hi - c]))) for c in corners))
-        key = (round(min(clearance, 0.05), 3), -abs(heading - HOME_YAW))
+        reachable = reach[0] <= float(np.hypot(*point)) <= reach[1]
+        key = (reachable, round(min(clearance, 0.05), 3), -abs(heading - reference))
         if best_key is None or key > best_key:
             best_key = key
-            best = GraspPose(np.array([point[0], point[1], position[2] + grasp.grip_z]), heading, opening, grasp.kind,
+            best = GraspPose(np.array([point[0], point[1], grip_z]), heading, opening, grasp.kind,
                              float(clearance))
     if best is None:
         raise ValueError("grasp geometry has no admissible candidate")

@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from shopvrb2.records import Action, PrimitiveResult
-from shopvrb2.sim.grasp import plan_grasp
+from shopvrb2.sim.grasp import HAND_BOTTOM, box_distance, hand_outline, plan_grasp
 from shopvrb2.sim.robot import CONTROL_HZ, gripper_down
 from shopvrb2.sim.sensors import stiffness_from_squeeze
 from shopvrb2.sim.simulation import FINGER_1, FINGER_2, ROBOT, Simulation
@@ -27,12 +27,16 @@ HOVER = 0.08  # m above an object's top where an empty hand waits
 CARRY_CLEARANCE = 0.04  # m between a carried object's bottom and the top of what it is moved over
 TRAVEL_MARGIN = 0.05  # m above the tallest obstacle while travelling
 LIFT_HEIGHT = 0.12  # m
+RETREAT = 0.04  # m the hand backs off upwards after letting an object go
+CARRY_SPEED = 0.25  # m/s while carrying: a rim grasp holds a bowl by its edge
 MAX_HEIGHT = 0.55  # m: the highest the grip site is sent
-REACH = (0.22, 0.82)  # m: horizontal distance from the robot base the hand can work at, pointing down
+REACH = (0.27, 0.80)  # m: horizontal distance from the robot base the hand can work at, pointing down
 ZONES = {"left": -1.0, "right": 1.0}  # sign of y
-ZONE_X, ZONE_Y = (0.28, 0.72), (0.06, 0.34)  # free-spot search region of a table part (|y|)
+ZONE_X, ZONE_Y = (0.28, 0.72), (0.05, 0.33)
+PLACE_REACH = 0.76  # m: the farthest a put-down spot is from the base (low poses reach less far)  # free-spot search region of a table part (|y|)
 EMPTY_ZONE_HEIGHT = 0.20
 MIN_SPOT_CLEARANCE = 0.008
+FLAT_SUPPORT_HEIGHT = 0.035  # m: lower stack bases count as table surface for a free spot
 WEIGH_SECONDS = 0.4  # the scale averages the wrist force this long
 PRESS_DEPTH = 0.003  # m the set-point goes below the landing point of a lowered object  # m between a placed footprint and its neighbours
 BUDGET = {"move": 500, "approach": 300, "lift": 120, "lower": 200}
@@ -76,6 +80,12 @@ def _reachable(xy: np.ndarray) -> bool:
     return REACH[0] <= float(np.hypot(*xy)) <= REACH[1]
 
 
+def _into_reach(xy: np.ndarray) -> np.ndarray:
+    """The point of the reachable ring nearest ``xy`` (a little inside it)."""
+    r = float(np.hypot(*xy))
+    return xy * (np.clip(r, REACH[0] + 0.005, REACH[1] - 0.005) / max(r, 1e-9))
+
+
 def _go(sim: Simulation, position, rotation, budget: _Budget, **kw) -> bool:
     if budget.left <= 0:
         return False
@@ -85,40 +95,68 @@ def _go(sim: Simulation, position, rotation, budget: _Budget, **kw) -> bool:
 
 
 def _travel(sim: Simulation, goal_xy: np.ndarray, goal_z: float, rotation, budget: _Budget, exclude: set[int],
-            hang: float) -> bool:
-    """Rise to a safe height, cross to above ``goal_xy`` (turning to ``rotation``), descend to ``goal_z``."""
+            hang: float, speed: float | None = None) -> bool:
+    """Cross at a safe height to above ``goal_xy`` (turning to ``rotation``), then descend to ``goal_z``.
+
+    The safe height clears the tallest object (not in ``exclude``) by ``TRAVEL_MARGIN`` plus what the hand
+    carries; the hand rises to it vertically if it is lower, and glides down to it if it is higher (high
+    poses far from the base are near the arm's workspace boundary)."""
     eef = sim.robot.eef_pose()[0]
-    safe = min(MAX_HEIGHT, max(eef[2], goal_z, _top_of_others(sim, exclude) + hang + TRAVEL_MARGIN))
+    safe = min(MAX_HEIGHT, max(goal_z, _top_of_others(sim, exclude) + hang + TRAVEL_MARGIN))
     legs = []
     if np.hypot(*(goal_xy - eef[:2])) > 0.005:
         if safe - eef[2] > 0.005:
             legs.append(((eef[0], eef[1], safe), None))
         legs.append(((goal_xy[0], goal_xy[1], safe), rotation))
     legs.append(((goal_xy[0], goal_xy[1], goal_z), rotation))
-    return all(_go(sim, p, r, budget) for p, r in legs)
+    last = len(legs) - 1
+    return all(_go(sim, p, r, budget, speed=speed, via=k < last) for k, (p, r) in enumerate(legs))
 
 
 def _still_held(sim: Simulation, held: int | None) -> bool:
     return held is None or sim.held_object() == held
 
 
-def _footprint_radius(sim: Simulation, i: int) -> float:
-    lo, hi = sim.aabb(i)
-    return float(np.hypot(*(hi[:2] - lo[:2])) / 2)
+def _rect_gap(lo_a: np.ndarray, hi_a: np.ndarray, lo_b: np.ndarray, hi_b: np.ndarray) -> float:
+    """Distance between two axis-aligned rectangles (0 when they overlap)."""
+    return float(np.linalg.norm(np.maximum(0.0, np.maximum(lo_a - hi_b, lo_b - hi_a))))
 
 
-def free_spot(sim: Simulation, side: str, held: int) -> np.ndarray | None:
-    """The point of a table part farthest from every other object's footprint (a grid search), where the
-    held object's footprint fits with ``MIN_SPOT_CLEARANCE``; None if nowhere."""
-    radius = _footprint_radius(sim, held)
-    boxes = [sim.aabb(i) for i in range(sim.count) if i != held]
+def _flat_support(sim: Simulation, i: int) -> bool:
+    """A low stack base (tray, board, plate) that an object may be put down on when cleared to a side."""
+    return sim.scene.objects[i].stack_base and sim.aabb(i)[1][2] < FLAT_SUPPORT_HEIGHT
+
+
+def free_spot(sim: Simulation, side: str, held: int, offset: np.ndarray) -> np.ndarray | None:
+    """Where on a table part the held object's footprint (its xy box, centred on its origin) is farthest
+    from every other object's, with the hand clear of the objects taller than it reaches down, by a grid
+    search over the spots the hand (at ``offset`` from the object's origin) can reach; None if nothing fits
+    with ``MIN_SPOT_CLEARANCE``."""
+    origin = sim.pose(held)[0][:2]
+    lo, hi = sim.aabb(held)
+    below, above = lo[:2] - origin, hi[:2] - origin
+    hand_bottom = sim.robot.eef_pose()[0][2] - lo[2] + HAND_BOTTOM  # over the table, once put down
+    others = [sim.aabb(i) for i in range(sim.count) if i != held and not _flat_support(sim, i)]
+    flats = [tuple(b[:2] for b in sim.aabb(i)) for i in range(sim.count) if i != held and _flat_support(sim, i)]
+    boxes = [(b_lo[:2], b_hi[:2]) for b_lo, b_hi in others]
+    tall = [(b_lo[:2], b_hi[:2]) for b_lo, b_hi in others if b_hi[2] > hand_bottom]
+    axis = sim.robot.eef_pose()[1][:2, 0]
+    axis = axis / max(float(np.linalg.norm(axis)), 1e-9)
+    across = np.array([-axis[1], axis[0]])
     sign = ZONES[side]
     best, best_key = None, None
     for x in np.arange(ZONE_X[0], ZONE_X[1] + 1e-9, 0.02):
         for y_abs in np.arange(ZONE_Y[0], ZONE_Y[1] + 1e-9, 0.02):
             point = np.array([x, sign * y_abs])
-            gap = min((float(np.linalg.norm(np.maximum(0.0, np.maximum(lo[:2] - point, point - hi[:2])))) for lo, hi in boxes),
-                      default=1.0) - radius
+            if not _reachable(point - offset) or float(np.hypot(*(point - offset))) > PLACE_REACH:
+                continue
+            gap = min((_rect_gap(point + below, point + above, b_lo, b_hi) for b_lo, b_hi in boxes), default=1.0)
+            for f_lo, f_hi in flats:  # on a tray or board: wholly on it, or clear of its edge
+                inside = np.all(point + below >= f_lo + 0.01) and np.all(point + above <= f_hi - 0.01)
+                if not inside:
+                    gap = min(gap, _rect_gap(point + below, point + above, f_lo, f_hi))
+            outline = hand_outline(point - offset, axis, across)
+            gap = min(gap, *(box_distance(c, b_lo, b_hi) for b_lo, b_hi in tall for c in outline)) if tall else gap
             key = (round(min(gap, 0.06), 3), -float(np.hypot(x - 0.5, y_abs - 0.19)))
             if gap >= MIN_SPOT_CLEARANCE and (best_key is None or key > best_key):
                 best, best_key = point, key
@@ -139,7 +177,7 @@ def move(sim: Simulation, action: Action) -> PrimitiveResult:
         if held is None:
             goal_xy, goal_z = np.array([0.5, ZONES[action.side] * 0.165]), EMPTY_ZONE_HEIGHT
         else:
-            spot = free_spot(sim, action.side, held)
+            spot = free_spot(sim, action.side, held, offset)
             if spot is None:
                 return _fail("unreachable")
             goal_xy, goal_z = spot - offset, hang + CARRY_CLEARANCE
@@ -148,11 +186,14 @@ def move(sim: Simulation, action: Action) -> PrimitiveResult:
             return _fail("bad_target")
         top = sim.aabb(action.target)[1][2]
         goal_xy = sim.pose(action.target)[0][:2] - offset
+        if held is None:  # hover over the reachable part of the object (its far edge may be out of reach)
+            goal_xy = _into_reach(goal_xy)
         goal_z = top + (CARRY_CLEARANCE + hang if held is not None else HOVER)
-    if not _reachable(goal_xy + offset):
+    if not _reachable(goal_xy):
         return _fail("unreachable")
     exclude = {held} if held is not None else set()
-    if not _travel(sim, goal_xy, min(goal_z, MAX_HEIGHT), None, budget, exclude, hang):
+    if not _travel(sim, goal_xy, min(goal_z, MAX_HEIGHT), None, budget, exclude, hang,
+                   speed=CARRY_SPEED if held is not None else None):
         return _fail("object_dropped" if not _still_held(sim, held) else "timeout", budget.used)
     if not _still_held(sim, held):
         return _fail("object_dropped", budget.used)
@@ -176,13 +217,13 @@ def approach(sim: Simulation, action: Action) -> PrimitiveResult:
     if slot.grasp is None or not sim.scene.objects[i].pickupable:
         return _fail("ungraspable")
     position, _ = sim.pose(i)
-    obstacles = [tuple(b[:2] for b in sim.aabb(j)) for j in range(sim.count) if j != i]
-    grasp = plan_grasp(slot.grasp, position, sim.yaw(i), obstacles, (TABLE_LO, TABLE_HI))
+    obstacles = [(lo[:2], hi[:2], hi[2]) for lo, hi in (sim.aabb(j) for j in range(sim.count) if j != i)]
+    grasp = plan_grasp(slot.grasp, position, sim.yaw(i), obstacles, (TABLE_LO, TABLE_HI), reach=REACH)
     if not _reachable(grasp.position[:2]):
         return _fail("unreachable")
     sim.grasps[i] = grasp
     robot, budget = sim.robot, _Budget(BUDGET["approach"])
-    robot.data.ctrl[robot.finger_actuators] = (grasp.opening / 2, -grasp.opening / 2)
+    robot.command_gripper(False, grasp.opening)
     rotation = gripper_down(grasp.yaw)
     hover = sim.aabb(i)[1][2] + HOVER
     if not _travel(sim, grasp.position[:2], hover, rotation, budget, set(), 0.0):
@@ -190,7 +231,7 @@ def approach(sim: Simulation, action: Action) -> PrimitiveResult:
     if _touches_anything(sim):
         return _fail("collision", budget.used)
     fast_to = grasp.position + np.array([0.0, 0.0, 0.03])
-    if not _go(sim, fast_to, rotation, budget, stop=lambda: _touches_anything(sim)):
+    if not _go(sim, fast_to, rotation, budget, stop=lambda: _touches_anything(sim), via=True):
         return _fail("timeout", budget.used)
     if not _go(sim, grasp.position, rotation, budget, speed=sim.robot.limits.slow_speed,
                stop=lambda: _touches_anything(sim, allowed=i)):
@@ -210,15 +251,21 @@ def close_gripper(sim: Simulation, action: Action) -> PrimitiveResult:
 
 
 def open_gripper(sim: Simulation, action: Action) -> PrimitiveResult:
-    """Open the fingers fully and wait for a released object to come to rest."""
+    """Open the fingers, wait for a released object to come to rest and back off upwards. A rim grasp opens
+    only to its pre-shape width: opened fully, the finger inside a narrow vessel would push its far wall."""
     held = sim.held_object()
-    steps = sim.robot.actuate_gripper(False)
+    grasp = sim.grasps.get(held) if held is not None else None
+    steps = sim.robot.actuate_gripper(False, opening=grasp.opening if grasp is not None and grasp.kind == "rim" else None)
     if held is not None:
         for _ in range(CONTROL_HZ):
             sim.robot.hold(1)
             steps += 1
             if sim.speed(held) < 0.005:
                 break
+        eef = sim.robot.eef_pose()[0]  # back off vertically, so no finger keeps touching what was let go of
+        outcome = sim.robot.move_to((eef[0], eef[1], min(MAX_HEIGHT, eef[2] + RETREAT)), None, budget=40,
+                                    speed=sim.robot.limits.slow_speed * 2, via=True)
+        steps += outcome.control_steps
     return _ok(steps)
 
 
@@ -253,7 +300,7 @@ def lower(sim: Simulation, action: Action) -> PrimitiveResult:
 
     fast_z = support + hang + 0.02
     if eef[2] > fast_z:
-        _go(sim, (eef[0], eef[1], fast_z), None, budget, stop=landed)
+        _go(sim, (eef[0], eef[1], fast_z), None, budget, stop=landed, via=True)
     if not landed():  # search for the support slowly, down to 1 cm below the table top
         outcome = sim.robot.move_to((eef[0], eef[1], hang - 0.01), None, budget=budget.left,
                                     speed=sim.robot.limits.slow_speed, stop=landed)

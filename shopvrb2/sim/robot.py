@@ -30,11 +30,12 @@ class MotionLimits:
     slow_speed: float = 0.08  # m/s, for the last centimetres of a descent or a search for contact
     turn_rate: float = 2.5  # rad/s
     tolerance: float = 0.003  # m
+    via_tolerance: float = 0.015  # m: a via point (a corner of a path) counts as passed this close
     angle_tolerance: float = 0.03  # rad
     still_speed: float = 0.01  # m/s: the end effector counts as still below this
     integral_gain: float = 0.15  # per control step
     integral_limit: float = 0.03  # m
-    grip_force: float = 30.0  # N per finger (the Panda hand holds 70 N continuously)
+    grip_force: float = 40.0  # N per finger (the Panda hand holds 70 N continuously)
 
 
 @dataclass(frozen=True)
@@ -123,6 +124,10 @@ class Robot:
         q = self.data.qpos[self.finger_qpos]
         return float(q[0] - q[1])
 
+    def closing(self) -> bool:
+        """Whether the fingers are commanded closed (by close_gripper or squeeze)."""
+        return bool(np.all(self.data.ctrl[self.finger_actuators] == 0.0))
+
     def finger_speed(self) -> float:
         return float(np.abs(self.data.qvel[self.finger_dofs]).max())
 
@@ -136,8 +141,14 @@ class Robot:
     def set_grip_force(self, force: float) -> None:
         self.model.actuator_forcerange[self.finger_actuators] = (-force, force)
 
-    def command_gripper(self, close: bool) -> None:
-        self.data.ctrl[self.finger_actuators] = 0.0 if close else self.world.gripper_open
+    def command_gripper(self, close: bool, opening: float | None = None) -> None:
+        """Close fully, or open fully / to ``opening`` (m between the fingers)."""
+        if close:
+            self.data.ctrl[self.finger_actuators] = 0.0
+        elif opening is None:
+            self.data.ctrl[self.finger_actuators] = self.world.gripper_open
+        else:
+            self.data.ctrl[self.finger_actuators] = (opening / 2, -opening / 2)
 
     def hold(self, control_steps: int) -> None:
         """Keep the last target for ``control_steps``."""
@@ -154,11 +165,12 @@ class Robot:
         self._integral = np.clip(self._integral + self.limits.integral_gain * error, -lim, lim)
 
     def move_to(self, position, rotation=None, *, speed: float | None = None, budget: int = 200,
-                stop: Callable[[], bool] | None = None) -> MotionOutcome:
+                stop: Callable[[], bool] | None = None, via: bool = False) -> MotionOutcome:
         """Move the grip site along a straight line to ``position`` (and ``rotation``), then settle there.
 
-        Ends when the pose is within tolerance and the hand is still, when ``stop()`` returns True (checked
-        every control step), or after ``budget`` control steps.
+        Ends when the pose is within tolerance and the hand is still (a ``via`` point: as soon as the hand
+        is within ``via_tolerance``, moving on), when ``stop()`` returns True (checked every control step),
+        or after ``budget`` control steps.
         """
         lim = self.limits
         start_p, start_r = self.target_position.copy(), self.target_rotation.copy()
@@ -187,6 +199,8 @@ class Robot:
                 self._freeze()
                 return MotionOutcome(False, True, steps)
             position_now, rotation_now = self.eef_pose()
+            if via and np.linalg.norm(position_now - goal_p) < lim.via_tolerance:
+                return MotionOutcome(True, False, steps)
             if (np.linalg.norm(position_now - goal_p) < lim.tolerance
                     and rotation_angle(rotation_now, goal_r) < lim.angle_tolerance and self.eef_speed() < lim.still_speed):
                 return MotionOutcome(True, False, steps)
@@ -196,9 +210,10 @@ class Robot:
         """Make the current position the target (after a stop)."""
         self.target_position = self.data.site_xpos[self.controller.site].copy()
 
-    def actuate_gripper(self, close: bool, *, budget: int = 40, min_steps: int = 3) -> int:
-        """Open or close the fingers and wait until they stop moving; returns the control steps used."""
-        self.command_gripper(close)
+    def actuate_gripper(self, close: bool, *, opening: float | None = None, budget: int = 40, min_steps: int = 3) -> int:
+        """Open (fully or to ``opening``) or close the fingers and wait until they stop moving; returns the
+        control steps used."""
+        self.command_gripper(close, opening)
         for steps in range(1, budget + 1):
             self._run(1)
             if steps >= min_steps and self.finger_speed() < 1e-3:

@@ -24,6 +24,7 @@ TABLE, FINGER_1, FINGER_2, ROBOT, OTHER = -1, -2, -3, -4, -5
 APPROACH_RADIUS = 0.015  # m: the grip site within this of a grasp point counts as "approached"
 START_SETTLE_STEPS = 4  # control steps before the first keyframe, so every contact is established
 DEFAULT_SCALE_NOISE, DEFAULT_SQUEEZE, DEFAULT_LIMITS = ScaleNoise(), SqueezeSettings(), MotionLimits()
+RAISED_GAP = 0.02  # m between a raised object's bottom and what is under it
 TARE_SECONDS = 0.5  # the empty-hand scale zero is averaged over this long at the start
 
 
@@ -117,9 +118,24 @@ class Simulation:
         return None
 
     def is_raised(self, i: int, pairs: set[tuple[int, int]] | None = None) -> bool:
-        """Held and touching nothing else: lifted off whatever supported it."""
+        """Held, touching nothing else, and at least ``RAISED_GAP`` above whatever is under it (a grasp that
+        tips an object for an instant does not count)."""
         touch = self.contacts_of(i, pairs)
-        return FINGER_1 in touch and FINGER_2 in touch and not (touch - {FINGER_1, FINGER_2, ROBOT})
+        if not (FINGER_1 in touch and FINGER_2 in touch) or touch - {FINGER_1, FINGER_2, ROBOT}:
+            return False
+        lo, hi = self.aabb(i)
+        return bool(lo[2] - self.support_height(lo, hi, exclude=i) >= RAISED_GAP)
+
+    def support_height(self, lo: np.ndarray, hi: np.ndarray, exclude: int) -> float:
+        """The highest top, below ``lo``'s height, of the objects under the xy box ``lo``..``hi`` (0: the table)."""
+        tops = [0.0]
+        for j in range(self.count):
+            if j == exclude:
+                continue
+            j_lo, j_hi = self.aabb(j)
+            if np.all(j_lo[:2] < hi[:2]) and np.all(j_hi[:2] > lo[:2]) and j_hi[2] <= lo[2] + 0.005:
+                tops.append(float(j_hi[2]))
+        return max(tops)
 
     def rests_on(self, top: int, bottom: int, pairs: set[tuple[int, int]] | None = None) -> bool:
         """``top`` touches ``bottom`` from above and is not held."""

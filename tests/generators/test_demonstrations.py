@@ -62,3 +62,20 @@ def test_gym_env_passes_check_env(generator):
     again = env.reset(seed=4)[0]
     assert (first["robot"] == again["robot"]).all()
     env.close()
+
+
+def test_demonstrations_export_as_muble_sequence_json(small_dataset, tmp_path):
+    import json
+
+    from shopvrb2.io.convert import export_muble
+
+    export_muble(small_dataset, "train", tmp_path)
+    scene = shopvrb2.load(small_dataset, "train")[0]
+    folder = tmp_path / "sequences" / scene.scene_id
+    doc = json.loads((folder / "sequence.json").read_text())
+    steps = load_sequences(small_dataset, "train")[scene.scene_id]
+    assert len(doc["observations"]) == len(doc["observations_gt"]) == len(doc["image_paths"]) == len(steps)
+    assert doc["observations"][0]["robot"]["action"] == ["START", None]
+    assert len(doc["observations"][0]["objects"][0]["bbox"]) == 8
+    assert (folder / "frame_0000.png").read_bytes()[:4] == b"\x89PNG"
+    assert doc["info"]["instruction"] == scene.instruction
