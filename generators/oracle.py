@@ -14,10 +14,11 @@ import numpy as np
 from shopvrb2.programs import ExecutionResult, Status
 from shopvrb2.records import Action
 from shopvrb2.sim.checks import on_side
-from shopvrb2.sim.simulation import Simulation
+from shopvrb2.sim.simulation import FINGER_1, FINGER_2, ROBOT, Simulation
 
 OVER_TOLERANCE = 0.02
-PUT_DOWN_GAP = 0.01  # m  # m: a carried object's origin this close to the lower object's counts as above it
+PUT_DOWN_GAP = 0.01  # m
+LANDED_GAP = 0.04  # m  # m: a carried object's origin this close to the lower object's counts as above it
 
 
 def _act(primitive: str, target: int = -1, side: str = "") -> Action:
@@ -28,6 +29,14 @@ def _put_down(sim: Simulation, i: int) -> bool:
     """Whether object ``i`` sits on what is under it (its bottom within 1 cm of that surface)."""
     lo, hi = sim.aabb(i)
     return bool(lo[2] - sim.support_height(lo, hi, exclude=i) < PUT_DOWN_GAP)
+
+
+def _landed(sim: Simulation, i: int) -> bool:
+    """Whether the held object ``i`` touches something other than the hand, low over what is under it
+    (where a lower ends when it meets an edge or a neighbour)."""
+    lo, hi = sim.aabb(i)
+    low = lo[2] - sim.support_height(lo, hi, exclude=i) < LANDED_GAP
+    return low and bool(sim.contacts_of(i) - {FINGER_1, FINGER_2, ROBOT})
 
 
 def _free_hand(sim: Simulation, held: int) -> Action:
@@ -59,7 +68,7 @@ def _move_to(sim: Simulation, side: str, targets: list[int], held: int | None) -
         return _free_hand(sim, held)
     if held is not None:
         if on_side(sim, held, side):
-            return _act("open_gripper") if _put_down(sim, held) else _act("lower", held)
+            return _act("open_gripper") if _put_down(sim, held) or _landed(sim, held) else _act("lower", held)
         return _act("move", side=side) if sim.is_raised(held) else _act("lift", held)
     remaining = [t for t in targets if not on_side(sim, t, side)]
     return _reach(sim, remaining[0]) if remaining else None
