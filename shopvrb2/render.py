@@ -97,6 +97,8 @@ class SceneRenderer:
         self._finalizer()
 
     def _draw(self, data: mujoco.MjData, segment: bool) -> None:
+        # several renderers may live in one process (scenes, keyframes, an env): draw into our own context
+        self._gl.make_current()
         self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = segment
         self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = segment
         mujoco.mjv_updateScene(self.world.model, data, self._option, None, self._camera,
