@@ -14,6 +14,11 @@ demo: setup
 	.venv/bin/shopvrb2 info $(DEMO)
 	.venv/bin/shopvrb2 show $(DEMO) --scene 0 --out $(DEMO)-scene_0.png
 	.venv/bin/shopvrb2 show $(DEMO) --scene 8 --out $(DEMO)-scene_8.png
+	rm -rf $(DEMO)-results
+	.venv/bin/shopvrb2 evaluate oracle --data $(DEMO) --split test --workers 2 --out $(DEMO)-results/oracle
+	.venv/bin/shopvrb2 evaluate random --data $(DEMO) --split test --workers 2 --out $(DEMO)-results/random
+	.venv/bin/shopvrb2 verify $(DEMO)-results/oracle --data $(DEMO) --workers 2
+	.venv/bin/shopvrb2 leaderboard $(DEMO)-results/oracle $(DEMO)-results/random --out $(DEMO)-results/site
 
 test: setup
 	.venv/bin/python -m pytest -q

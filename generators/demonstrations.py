@@ -14,8 +14,7 @@ from dataclasses import dataclass, field
 
 from shopvrb2.generators import oracle
 from shopvrb2.generators.scenes import depth_millimetres, encode_png, encode_rle
-from shopvrb2.programs import Status, execute, graph_from_scene
-from shopvrb2.programs.executor import with_measurement
+from shopvrb2.programs import Status, execute
 from shopvrb2.records import Action, EncodedImage, Keyframe, PrimitiveResult, Scene
 from shopvrb2.render import SceneRenderer
 from shopvrb2.sim.checks import answer_correct, goal_achieved
@@ -80,14 +79,6 @@ def _keyframe(sim: Simulation, scene: Scene, step: int, action: Action, result: 
                     objects=sim.object_states(), image=image, depth=depth, masks=masks, sim_time=round(sim.sim_time, 4))
 
 
-def _known_graph(sim: Simulation, scene: Scene):
-    graph = graph_from_scene(scene, known=())
-    for prop, attr in (("weight", "weight_g"), ("stiffness", "stiffness")):
-        for i, value in sim.measured[prop].items():
-            graph = with_measurement(graph, i, **{attr: value})
-    return graph
-
-
 def demonstrate(sim: Simulation, scene: Scene, seed: int, camera: KeyframeCamera | None = None,
                 max_primitives: int = MAX_PRIMITIVES) -> Demonstration:
     """Run the oracle on ``scene`` (which must carry its ground-truth program) from its initial state."""
@@ -99,7 +90,7 @@ def demonstrate(sim: Simulation, scene: Scene, seed: int, camera: KeyframeCamera
     digest.update(sim.state_digest())
     last_plans: list[str] = []
     for step in range(1, max_primitives + 1):
-        result = execute(scene.program, _known_graph(sim, scene))
+        result = execute(scene.program, oracle.known_graph(scene, sim.measured))
         if result.status == Status.FAILURE:
             demo.outcome, demo.reason = "program_failure", result.reason
             break

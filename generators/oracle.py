@@ -1,7 +1,9 @@
 """The oracle planner: the next primitive from ground-truth perception and the program executor's goal.
 
-A pure function of the simulator's ground-truth state and the executor's current sub-goal or goal,
-re-evaluated at every keyframe (receding horizon), following MuBlE's ground-truth planner with our
+A pure function of the ground-truth state and the executor's current sub-goal or goal, re-evaluated at
+every keyframe (receding horizon). The state is a :class:`SceneView`: the :class:`Simulation` itself when
+making demonstrations, or the state-track observation when the oracle runs as an agent through the
+evaluation protocol (:mod:`shopvrb2.baselines.oracle`). It follows MuBlE's ground-truth planner with our
 primitives: free the hand when it holds the wrong object; reach (move → approach → close_gripper) the
 object needed; then lift and weigh it, squeeze it, lift it, carry it to a table part, or lower it onto the
 object beneath in the stack; release.
@@ -9,29 +11,66 @@ object beneath in the stack; release.
 
 from __future__ import annotations
 
+from typing import Protocol
+
 import numpy as np
 
-from shopvrb2.programs import ExecutionResult, Status
-from shopvrb2.records import Action
+from shopvrb2.programs import ExecutionResult, GraphObject, Status, graph_from_scene
+from shopvrb2.programs.executor import with_measurement
+from shopvrb2.records import Action, Scene
 from shopvrb2.sim.checks import on_side
-from shopvrb2.sim.simulation import FINGER_1, FINGER_2, ROBOT, Simulation
+from shopvrb2.sim.simulation import FINGER_1, FINGER_2, ROBOT
 
 OVER_TOLERANCE = 0.02
 PUT_DOWN_GAP = 0.01  # m
-LANDED_GAP = 0.04  # m  # m: a carried object's origin this close to the lower object's counts as above it
+LANDED_GAP = 0.04  # m: a carried object's bottom this close to what is under it counts as landed
+
+
+class SceneView(Protocol):
+    """What the oracle reads of the state (implemented by :class:`~shopvrb2.sim.simulation.Simulation`)."""
+
+    def pose(self, i: int) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def aabb(self, i: int) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def support_height(self, lo: np.ndarray, hi: np.ndarray, exclude: int) -> float: ...
+
+    def contacts_of(self, i: int) -> set[int]: ...
+
+    def held_object(self) -> int | None: ...
+
+    def is_raised(self, i: int) -> bool: ...
+
+    def rests_on(self, top: int, bottom: int) -> bool: ...
+
+    def approached(self, i: int) -> bool: ...
+
+    def gripper_over(self, i: int) -> bool: ...
+
+    def gripper_closing(self) -> bool: ...
+
+
+def known_graph(scene: Scene, measured: dict[str, dict[int, float]]) -> list[GraphObject]:
+    """The scene graph as far as it is known: visible attributes, and weight / stiffness only where
+    ``measured`` (``{"weight": {index: grams}, "stiffness": {index: N/m}}``) has them."""
+    graph = graph_from_scene(scene, known=())
+    for prop, attr in (("weight", "weight_g"), ("stiffness", "stiffness")):
+        for i, value in measured.get(prop, {}).items():
+            graph = with_measurement(graph, i, **{attr: value})
+    return graph
 
 
 def _act(primitive: str, target: int = -1, side: str = "") -> Action:
     return Action(primitive=primitive, target=target, side=side)
 
 
-def _put_down(sim: Simulation, i: int) -> bool:
+def _put_down(sim: SceneView, i: int) -> bool:
     """Whether object ``i`` sits on what is under it (its bottom within 1 cm of that surface)."""
     lo, hi = sim.aabb(i)
     return bool(lo[2] - sim.support_height(lo, hi, exclude=i) < PUT_DOWN_GAP)
 
 
-def _landed(sim: Simulation, i: int) -> bool:
+def _landed(sim: SceneView, i: int) -> bool:
     """Whether the held object ``i`` touches something other than the hand, low over what is under it
     (where a lower ends when it meets an edge or a neighbour)."""
     lo, hi = sim.aabb(i)
@@ -39,11 +78,11 @@ def _landed(sim: Simulation, i: int) -> bool:
     return low and bool(sim.contacts_of(i) - {FINGER_1, FINGER_2, ROBOT})
 
 
-def _free_hand(sim: Simulation, held: int) -> Action:
+def _free_hand(sim: SceneView, held: int) -> Action:
     return _act("lower", held) if sim.is_raised(held) else _act("open_gripper")
 
 
-def _reach(sim: Simulation, t: int) -> Action:
+def _reach(sim: SceneView, t: int) -> Action:
     if sim.approached(t):
         return _act("close_gripper", t)
     if sim.gripper_over(t):
@@ -51,7 +90,7 @@ def _reach(sim: Simulation, t: int) -> Action:
     return _act("move", t)
 
 
-def _measure(sim: Simulation, t: int, prop: str, held: int | None) -> Action:
+def _measure(sim: SceneView, t: int, prop: str, held: int | None) -> Action:
     if held is not None and held != t:
         return _free_hand(sim, held)
     if prop == "measure_stiffness":
@@ -63,7 +102,7 @@ def _measure(sim: Simulation, t: int, prop: str, held: int | None) -> Action:
     return _reach(sim, t)
 
 
-def _move_to(sim: Simulation, side: str, targets: list[int], held: int | None) -> Action | None:
+def _move_to(sim: SceneView, side: str, targets: list[int], held: int | None) -> Action | None:
     if held is not None and held not in targets:
         return _free_hand(sim, held)
     if held is not None:
@@ -74,7 +113,7 @@ def _move_to(sim: Simulation, side: str, targets: list[int], held: int | None) -
     return _reach(sim, remaining[0]) if remaining else None
 
 
-def _stack(sim: Simulation, targets: list[int], held: int | None) -> Action | None:
+def _stack(sim: SceneView, targets: list[int], held: int | None) -> Action | None:
     for k in range(len(targets) - 2, -1, -1):
         top, bottom = targets[k], targets[k + 1]
         if held != top and sim.rests_on(top, bottom):
@@ -92,11 +131,11 @@ def _stack(sim: Simulation, targets: list[int], held: int | None) -> Action | No
     return None
 
 
-def next_action(sim: Simulation, result: ExecutionResult) -> Action | None:
+def next_action(sim: SceneView, result: ExecutionResult) -> Action | None:
     """The oracle's next primitive for the executor's ``result`` (None: the goal is reached as far as the
     oracle can tell, or the result needs no action)."""
     held = sim.held_object()
-    if held is None and sim.robot.closing():
+    if held is None and sim.gripper_closing():
         return _act("open_gripper")  # closed on air, or one finger still touches what was just put down
     if result.status == Status.SUBGOAL:
         return _measure(sim, result.subgoal_target, result.subgoal, held)

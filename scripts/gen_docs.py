@@ -12,14 +12,15 @@ from pathlib import Path
 from typer.testing import CliRunner
 
 from shopvrb2.cli import app
-from shopvrb2.records import Scene, field_table
+from shopvrb2.records import ActionLogEntry, EpisodeResult, Record, Scene, field_table
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
-COMMANDS = ("generate", "info", "show", "export", "import", "doctor")
+COMMANDS = ("generate", "info", "show", "export", "import", "evaluate", "serve", "verify", "leaderboard", "doctor")
+TABLES: dict[str, type[Record]] = {"columns": Scene, "results-columns": EpisodeResult, "actions-columns": ActionLogEntry}
 
 
-def columns_markdown() -> str:
-    rows = "\n".join(f"| `{path}` | {kind} | {doc} |" for path, kind, doc in field_table(Scene))
+def columns_markdown(record: type[Record]) -> str:
+    rows = "\n".join(f"| `{path}` | {kind} | {doc} |" for path, kind, doc in field_table(record))
     return "| column | Arrow type | description |\n|---|---|---|\n" + rows + "\n"
 
 
@@ -35,15 +36,20 @@ def cli_markdown() -> str:
 
 
 def with_columns(path: Path) -> str:
-    """``path``'s text with the block between the ``columns`` markers replaced by the current table."""
+    """``path``'s text with each block between ``<!-- NAME:start -->`` / ``<!-- NAME:end -->`` markers
+    replaced by the current column table of the record ``TABLES[NAME]``."""
     text = path.read_text()
-    start, end = "<!-- columns:start -->\n", "<!-- columns:end -->"
-    head, rest = text.split(start, 1)
-    return head + start + columns_markdown() + end + rest.split(end, 1)[1]
+    for name, record in TABLES.items():
+        start, end = f"<!-- {name}:start -->\n", f"<!-- {name}:end -->"
+        if start in text:
+            head, rest = text.split(start, 1)
+            text = head + start + columns_markdown(record) + end + rest.split(end, 1)[1]
+    return text
 
 
 def expected() -> dict[Path, str]:
-    return {DOCS / "dataset-format.md": with_columns(DOCS / "dataset-format.md"), DOCS / "cli.md": cli_markdown()}
+    pages = ("dataset-format.md", "evaluation.md")
+    return {**{DOCS / p: with_columns(DOCS / p) for p in pages}, DOCS / "cli.md": cli_markdown()}
 
 
 if __name__ == "__main__":

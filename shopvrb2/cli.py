@@ -28,6 +28,28 @@ FormatOpt = Annotated[str, typer.Option("--format", help="Output: human or json.
 DirArg = Annotated[Path, typer.Argument(help="A dataset folder written by 'shopvrb2 generate'.")]
 
 
+def _progress(unit: str):
+    """A rich progress bar on stderr: description, bar, done/total UNIT, elapsed and remaining time."""
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn(unit),
+               TimeElapsedColumn(), TimeRemainingColumn())
+    return Progress(*columns, console=err_console, transient=True)
+
+
+def _workers(workers: int | None) -> int:
+    if workers is not None and workers < 0:
+        raise typer.BadParameter(f"--workers must be >= 0, got {workers}")
+    return (os.cpu_count() or 1) if workers is None else workers
+
+
 def _parse_resolution(text: str) -> tuple[int, int]:
     try:
         width, height = (int(v) for v in text.lower().split("x"))
@@ -69,20 +91,11 @@ def generate(
     resolution: Annotated[str, typer.Option(help="Image size WIDTHxHEIGHT (848x480 matches MuBlE).")] = "640x480",
     split_ratios: Annotated[str | None, typer.Option(help="TRAIN:VAL:TEST proportions (default: 10:1:1; ycb-vrb: 0:0:1).")] = None,
     shard_size: Annotated[int, typer.Option(help="Scenes per Parquet shard.")] = 100,
-    executor: Annotated[str, typer.Option(help="Where work runs: local (process pool).")] = "local",
+    executor: Annotated[str, typer.Option(help="Where work runs: local (process pool) or ray.")] = "local",
     families: Annotated[str, typer.Option(help="Task families: all (the 10 of Table I), +stiffness (adds the stiffness extension), or a comma list of names.")] = "all",
     sequences: Annotated[bool, typer.Option(help="Run the oracle on every scene and write its demonstration keyframes (sequences/).")] = True,
 ) -> None:
     """Generate scenes (sample, place, settle in MuJoCo, render RGB-D + masks) into Parquet splits."""
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
     from shopvrb2.catalog import OBJECT_SETS
     from shopvrb2.generators.config import DEFAULT_SCENES, DEFAULT_SPLIT_RATIOS, GenerateConfig, SceneSettings
     from shopvrb2.generators.pipeline import generate as run
@@ -94,18 +107,15 @@ def generate(
         split_ratios=_parse_ratios(split_ratios) if split_ratios else DEFAULT_SPLIT_RATIOS[dataset],
         shard_size=shard_size, families=families, scene=SceneSettings(width=width, height=height), sequences=sequences,
     )
-    if workers is not None and workers < 0:
-        raise typer.BadParameter(f"--workers must be >= 0, got {workers}")
+    n_workers = _workers(workers)
     out = out or Path("shopvrb2-data") / dataset
-    columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("scenes"),
-               TimeElapsedColumn(), TimeRemainingColumn())
-    with Progress(*columns, console=err_console, transient=True) as progress:
+    with _progress("scenes") as progress:
         bar = progress.add_task(f"generating {dataset}", total=None)
 
         def on_start(todo: int, done: int) -> None:
             progress.update(bar, total=todo + done, completed=done)
 
-        summary = run(config, out, workers=(os.cpu_count() or 1) if workers is None else workers, executor=executor,
+        summary = run(config, out, workers=n_workers, executor=executor,
                       on_start=on_start, on_shard=lambda r: progress.advance(bar, r.task.stop - r.task.start))
     table = Table(title=f"{dataset} → {out}", show_header=True)
     for column in ("split", "scenes"):
@@ -213,6 +223,132 @@ def doctor(frame: Annotated[Path | None, typer.Option(help="Also write the test 
     console.print(table)
     if not all(c.ok for c in checks):
         raise typer.Exit(1)
+
+
+EVALUATE_EXAMPLES = """
+[bold]Examples[/bold]
+
+  shopvrb2 evaluate my_agent                         # ./my_agent.py on the test split, state track
+  shopvrb2 evaluate oracle --data demo --split val   # a registered agent (oracle, random) on another split
+  shopvrb2 evaluate agents/clier.py:Clier --track vision --workers 4
+  shopvrb2 evaluate my_pkg.agent --executor ray --address auto
+  shopvrb2 evaluate tcp://gpu-box:5555               # an agent served elsewhere with 'shopvrb2 serve'
+  shopvrb2 evaluate my_agent --disturb               # the robustness track
+
+Rerun the same command after an interruption: finished episodes are kept and the run resumes.
+"""
+
+DataOpt = Annotated[Path, typer.Option("--data", help="Dataset folder written by 'shopvrb2 generate'.")]
+WorkersOpt = Annotated[int | None, typer.Option("--workers", "-w", help="Parallel workers (0 = inline; default: CPU count). Does not change the results.")]
+ExecutorOpt = Annotated[str, typer.Option(help="Where episodes run: local (process pool) or ray.")]
+AddressOpt = Annotated[str | None, typer.Option(help="Ray cluster address (with --executor ray; default: start a local one).")]
+
+
+@app.command(epilog=EVALUATE_EXAMPLES)
+def evaluate(
+    agent: Annotated[str, typer.Argument(help="my_agent (./my_agent.py), a file path, a dotted module[:Class], a registered name (oracle, random), or tcp://host:port.")],
+    data: DataOpt = Path("shopvrb2-data/shop-vrb2"),
+    split: Annotated[str, typer.Option(help="Split to evaluate on.")] = "test",
+    track: Annotated[str, typer.Option(help="state (scene graph, targets by index) or vision (RGB-D, targets by estimate).")] = "state",
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="Results folder (default: ./results/AGENT-SPLIT-TRACK).")] = None,
+    episodes: Annotated[int | None, typer.Option("--episodes", "-n", help="Only the first N episodes of the split.")] = None,
+    seed: Annotated[int, typer.Option(help="Evaluation seed (sensor noise, disturbances).")] = 0,
+    max_primitives: Annotated[int, typer.Option(help="Primitive budget per episode.")] = 60,
+    disturb: Annotated[bool, typer.Option(help="Robustness track: one seeded disturbance per episode (push, drop, scale bias).")] = False,
+    record: Annotated[bool, typer.Option(help="Write a GIF of every rollout to OUT/videos/.")] = False,
+    inline: Annotated[bool, typer.Option(help="Call the agent in the simulator's process (no time limit; for debugging).")] = False,
+    call_timeout: Annotated[float, typer.Option(help="Seconds an agent may take per act() call.")] = 10.0,
+    workers: WorkersOpt = None,
+    executor: ExecutorOpt = "local",
+    address: AddressOpt = None,
+    agent_version: Annotated[str, typer.Option(help="Recorded in the submission metadata.")] = "",
+    commit: Annotated[str, typer.Option(help="The agent's code commit, recorded in the submission metadata.")] = "",
+) -> None:
+    """Run an agent closed-loop on a split; print the success and failure-type tables; write a submission."""
+    from shopvrb2.evaluator.evaluate import EvaluationConfig, write_reports
+    from shopvrb2.evaluator.evaluate import evaluate as run
+    from shopvrb2.evaluator.report import print_tables
+
+    config = EvaluationConfig(agent=agent, root=str(data), split=split, track=track, seed=seed,
+                              max_primitives=max_primitives, disturb=disturb, isolation="inline" if inline else "process",
+                              call_timeout=call_timeout, episodes=episodes, record=record, agent_version=agent_version,
+                              commit=commit)
+    name = Path(agent.partition(":")[0]).stem.replace("/", "_") or "agent"
+    out = out or Path("results") / f"{name}-{split}-{track}{'-disturb' if disturb else ''}"
+    n_workers = _workers(workers)
+    progress = _progress("episodes")
+    bar = progress.add_task(f"evaluating {agent}", total=None)
+
+    def on_start(todo: int, done: int) -> None:  # the bar appears only once the inputs are checked
+        progress.update(bar, total=todo, completed=done)
+        progress.start()
+
+    try:
+        result = run(config, out, workers=n_workers, executor=executor, address=address, on_start=on_start,
+                     on_chunk=lambda c: progress.advance(bar, len(c.results)))
+    finally:
+        if progress.live.is_started:
+            progress.stop()
+    summary = write_reports(result, n_workers, executor)
+    console.print(f"[bold]{agent}[/bold] on {split} ({track} track): {len(result.results)} episodes, "
+                  f"{result.made} run in {result.seconds:.1f} s, {result.skipped} resumed")
+    print_tables(summary, console)
+    console.print(f"results → {out}/ (results.parquet, actions.parquet, summary.json, report.html)")
+
+
+@app.command()
+def serve(
+    agent: Annotated[str, typer.Argument(help="The agent to host (as for 'evaluate').")],
+    port: Annotated[int, typer.Option(help="TCP port to listen on.")] = 5555,
+    host: Annotated[str, typer.Option(help="Interface to bind (* = all).")] = "*",
+) -> None:
+    """Host an agent over ZMQ, so 'shopvrb2 evaluate tcp://HOST:PORT' can run it from another process or machine."""
+    from shopvrb2.evaluator.loading import load_agent_factory
+    from shopvrb2.evaluator.remote import serve as run
+
+    load_agent_factory(agent)
+    err_console.print(f"serving {agent} on tcp://{host}:{port} (Ctrl-C to stop)")
+    run(agent, f"tcp://{host}:{port}")
+
+
+@app.command()
+def verify(
+    submission: Annotated[Path, typer.Argument(help="A results folder written by 'shopvrb2 evaluate'.")],
+    data: DataOpt = Path("shopvrb2-data/shop-vrb2"),
+    workers: WorkersOpt = None,
+    executor: ExecutorOpt = "local",
+    address: AddressOpt = None,
+) -> None:
+    """Validate a submission and replay its action logs in the simulator; reject any episode whose claim differs.
+
+    Exit code 0: every episode reproduced; 1: some were rejected (listed); 2: the submission is malformed.
+    """
+    from shopvrb2.evaluator.verify import verify as run
+
+    report = run(submission, data, workers=_workers(workers), executor=executor, address=address)
+    if report.ok:
+        console.print(f"[green]verified[/green]: all {report.episodes} episodes reproduced by replay → {submission}/verification.json")
+        return
+    table = Table(title=f"{len(report.rejected)} of {report.episodes} episodes rejected")
+    table.add_column("scene")
+    table.add_column("reason")
+    for r in report.rejected:
+        table.add_row(r.scene_id, r.reason)
+    console.print(table)
+    raise typer.Exit(1)
+
+
+@app.command()
+def leaderboard(
+    submissions: Annotated[list[Path], typer.Argument(help="Submission folders (verified ones are marked).")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Folder for the static site (index.html).")] = Path("site"),
+) -> None:
+    """Render a static HTML leaderboard ranked by overall success, with per-family columns and failure types."""
+    from shopvrb2.evaluator.leaderboard import load_entry, render_leaderboard
+
+    entries = [load_entry(s) for s in submissions]
+    page = render_leaderboard(entries, out)
+    console.print(f"{len(entries)} submissions ({sum(e.verified for e in entries)} verified) → {page}")
 
 
 def _one_line(exc: BaseException) -> str:

@@ -1,4 +1,4 @@
-"""One Executor interface for parallel work: a local process pool (default) now, Ray later.
+"""One Executor interface for parallel work: a local process pool (default) or a Ray cluster.
 
 Work goes out as independent items whose results depend only on the item, so the output is the same
 whatever the executor or worker count. ``workers=0`` runs inline on the calling thread (for pdb).
@@ -12,6 +12,7 @@ from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Protocol, TypeVar
 
+from shopvrb2.errors import InvalidInputError
 from shopvrb2.registry import Registry
 
 T = TypeVar("T")
@@ -70,6 +71,67 @@ class LocalExecutor:
                 yield future.result()
 
 
-def make_executor(name: str, workers: int) -> Executor:
-    """The executor registered as ``name`` with ``workers`` workers."""
+@EXECUTORS.register("ray")
+class RayExecutor:
+    """``workers`` Ray actors, one item at a time each, on a running cluster (``address``) or a local one
+    started for the job. An actor keeps its process, so per-process caches (worlds, agents) are reused."""
+
+    def __init__(self, workers: int = 1, address: str | None = None) -> None:
+        self.workers, self.address = max(1, workers), address
+        self._actors: list = []
+        self._started = False
+
+    def __enter__(self) -> RayExecutor:
+        try:
+            import ray
+        except ImportError:
+            raise InvalidInputError("--executor ray needs Ray: pip install 'shopvrb2[ray]'") from None
+        if not ray.is_initialized():
+            kwargs = {"address": self.address} if self.address else {"num_cpus": self.workers}
+            ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **kwargs)
+            self._started = True
+        worker = ray.remote(num_cpus=1)(_RayWorker)
+        self._actors = [worker.remote() for _ in range(self.workers)]
+        return self
+
+    def __exit__(self, *exc) -> None:
+        import ray
+
+        for actor in self._actors:
+            ray.kill(actor)
+        self._actors = []
+        if self._started:
+            ray.shutdown()
+            self._started = False
+
+    def map_unordered(self, fn: Callable[[T], R], items: Iterable[T]) -> Iterator[R]:
+        import ray
+
+        queue = list(items)[::-1]
+        running = {}
+        for actor in self._actors:
+            if queue:
+                running[actor.run.remote(fn, queue.pop())] = actor
+        while running:
+            (ref,), _ = ray.wait(list(running), num_returns=1)
+            actor = running.pop(ref)
+            if queue:
+                running[actor.run.remote(fn, queue.pop())] = actor
+            yield ray.get(ref)
+
+
+class _RayWorker:
+    def __init__(self) -> None:
+        _init_worker()
+
+    def run(self, fn, item):
+        return fn(item)
+
+
+def make_executor(name: str, workers: int, address: str | None = None) -> Executor:
+    """The executor registered as ``name`` with ``workers`` workers (``address``: a Ray cluster's)."""
+    if name == "ray":
+        return RayExecutor(workers, address)
+    if address:
+        raise InvalidInputError(f"--address is for --executor ray, not {name!r}")
     return EXECUTORS.get(name)(workers)

@@ -204,6 +204,7 @@ class RobotState(Record):
     eef_position: Vec3 = Field(description="grip-site position, world frame (m)")
     eef_orientation: Quat = Field(description="grip-site orientation, wxyz")
     gripper_opening: float = Field(description="distance between the fingers (m, 0.08 = open)")
+    gripper_closing: bool = Field(False, description="the fingers are commanded closed")
     wrist_force: Vec3 = Field(description="wrist force sensor reading in the world frame (N)")
     arm_qpos: list[float] = Field(description="the 7 arm joint angles (rad)")
 
@@ -220,6 +221,7 @@ class ObjectState(Record):
     approached: bool = Field(description="the open gripper is at a feasible grasp of it")
     raised: bool = Field(description="held and touching nothing but the gripper")
     gripper_over: bool = Field(description="the grip site is above its footprint")
+    touching: list[int] = Field(default_factory=list, description="what it touches: object indices, -1 table, -2/-3 fingers, -4 arm")
     weight_g: float | None = Field(None, description="measured weight (g), None until weighed")
     stiffness: float | None = Field(None, description="measured stiffness (N/m), None until squeezed")
 
@@ -237,6 +239,134 @@ class Keyframe(Record):
     depth: Image = Field(description="16-bit PNG depth in millimetres")
     masks: list[RLEMask] = Field(description="visible-pixel instance mask per object, in object order")
     sim_time: float = Field(description="simulated seconds since the episode start")
+
+
+# ----------------------------------------------------------------------------------------------------
+# Evaluation: what an agent sees and does, and what an episode's result records.
+
+TRACKS = ("state", "vision")
+
+
+class TargetEstimate(Record):
+    """The vision track's target: the agent's estimate of an object, which the controller plans from."""
+
+    position: Vec3 = Field(description="estimated object origin (bottom centre), world frame (m)")
+    orientation: Quat = Field((1.0, 0.0, 0.0, 0.0), description="estimated orientation, wxyz")
+    size: Vec3 = Field(description="estimated extent along the object's own x, y, z axes (m)")
+    category: str = Field(description="category noun as in the catalog, e.g. 'mug'")
+
+
+class AgentAction(Record):
+    """What an agent returns from ``act``: a primitive with its target, an answer, done, or give up."""
+
+    kind: Literal["primitive", "answer", "done", "give_up"]
+    primitive: str = Field("", description="one of PRIMITIVES when kind = primitive")
+    target: int = Field(-1, description="object index (state track)")
+    side: str = Field("", description="'left' or 'right' for a move to a table part")
+    estimate: TargetEstimate | None = Field(None, description="the target object as the agent sees it (vision track)")
+    values: list[float] = Field(default_factory=list, description="the answer (grams for weight queries)")
+    reason: str = Field("", description="give_up reason: program_error, recognition_error, output_error, scene_inconsistent")
+
+    def __str__(self) -> str:
+        if self.kind == "primitive":
+            arg = self.side or (str(self.target) if self.target >= 0 else "")
+            return f"{self.primitive}({arg}{'~' if self.estimate else ''})"
+        return f"{self.kind}({', '.join(f'{v:g}' for v in self.values) or self.reason})"
+
+
+class VisibleObject(Record):
+    """What the state track tells an agent about an object up front: its visible attributes (no weight or
+    stiffness)."""
+
+    index: int
+    name: str
+    shape: str
+    size: str
+    material: str
+    colour: str
+
+
+class EpisodeInfo(Record):
+    """What ``Agent.reset`` receives: the instruction and the fixed facts of the episode."""
+
+    scene_id: str
+    dataset: str
+    split: str
+    index: int
+    seed: int
+    instruction: str
+    track: Literal["state", "vision"]
+    max_primitives: int
+    camera: Camera
+    objects: list[VisibleObject] = Field(default_factory=list, description="state track only")
+    dataset_root: str = Field("", description="the dataset folder (privileged agents such as the oracle read it)")
+
+
+class Observation(Record):
+    """What ``Agent.act`` receives after each primitive (step 0: the initial keyframe).
+
+    The state track fills ``objects`` (the scene graph: poses, boxes, heuristics, hidden properties once
+    measured); the vision track fills ``rgb`` (PNG) and ``depth`` (16-bit PNG, millimetres) instead.
+    """
+
+    step: int
+    track: Literal["state", "vision"]
+    sim_time: float
+    robot: RobotState
+    last_action: AgentAction | None = None
+    result: PrimitiveResult | None = Field(None, description="how the last primitive ended (its measurement, if any)")
+    objects: list[ObjectState] = Field(default_factory=list)
+    rgb: bytes = b""
+    depth: bytes = b""
+
+
+class EpisodeResult(Record):
+    """One evaluated episode: one row of ``results.parquet``. Deterministic: no wall-clock fields."""
+
+    scene_id: str
+    index: int
+    split: str
+    family: str
+    track: str
+    seed: int
+    disturbance: str = Field("", description="'' or the disturbance applied: push, drop, scale_bias")
+    code: str = Field(description="exit code (shopvrb2.evaluator.codes.ExitCode)")
+    success: bool
+    detail: str = Field("", description="what ended it, in words (the failing primitive, the exception, ...)")
+    primitives: int = Field(description="primitives executed")
+    failed_primitives: int
+    measurements: int = Field(description="weigh and squeeze primitives that returned a value")
+    answer: list[float] = Field(default_factory=list)
+    sim_seconds: float
+    oracle_primitives: int = Field(-1, description="primitives in the scene's oracle demonstration (-1: unknown)")
+    oracle_measurements: int = Field(-1)
+    digest: str = Field(description="sha256 over the simulator state after every step")
+
+
+class ActionLogEntry(Record):
+    """One agent action of an episode, as a submission logs it for replay (``actions.parquet``)."""
+
+    scene_id: str
+    step: int
+    action: AgentAction
+    digest: str = Field(description="running sha256 of the simulator states after this step")
+
+
+class SubmissionMetadata(Record):
+    """``metadata.json`` of an evaluation run / leaderboard submission."""
+
+    agent: str = Field(description="the agent as named on the command line")
+    agent_version: str = ""
+    track: str
+    commit: str = Field("", description="the agent's code commit, as the submitter gives it")
+    shopvrb2_version: str
+    dataset: str
+    dataset_fingerprint: str = Field(description="sha256 over the dataset's manifest: which scenes were run")
+    split: str
+    seed: int = Field(description="evaluation seed (sensor noise, disturbances)")
+    disturb: bool = False
+    max_primitives: int
+    episodes: int
 
 
 # ----------------------------------------------------------------------------------------------------

@@ -12,6 +12,12 @@ SMALL = GenerateConfig(scenes=12, seed=7, shard_size=4)
 
 
 @pytest.fixture(scope="session")
+def small_config() -> GenerateConfig:
+    """The settings of :func:`small_dataset`."""
+    return SMALL
+
+
+@pytest.fixture(scope="session")
 def small_dataset(tmp_path_factory):
     """12 SHOP-VRB2 scenes (10 train / 1 val / 1 test) in 5 shards, generated inline."""
     out = tmp_path_factory.mktemp("data") / "small"

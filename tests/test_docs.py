@@ -12,3 +12,10 @@ def test_generated_docs_are_current():
     spec.loader.exec_module(gen_docs)
     for path, text in gen_docs.expected().items():
         assert path.exists() and path.read_text() == text, f"{path.name} is stale: run .venv/bin/python scripts/gen_docs.py"
+
+
+def test_the_agent_guide_shows_the_example_agent_verbatim():
+    root = SCRIPT.parent.parent
+    example = (root / "examples" / "my_agent.py").read_text()
+    assert f"```python\n{example}```" in (root / "docs" / "agents.md").read_text()
+    assert len(example.splitlines()) <= 25

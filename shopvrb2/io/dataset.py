@@ -57,6 +57,18 @@ def load_ground_truth(root: Path | str, split: str = "test") -> dict[str, Ground
     return {gt.scene_id: gt for path in paths for gt in read_shard(path, GroundTruth)}
 
 
+def load_episodes(root: Path | str, split: str = "test") -> list[Scene]:
+    """The scenes of ``split`` with their task ground truth filled in from ``private/`` where it was withheld
+    (for the evaluator and privileged agents; never hand these to an agent under test)."""
+    scenes = load(root, split)
+    if not any(s.ground_truth_withheld for s in scenes):
+        return scenes
+    truth = load_ground_truth(root, split)
+    fields = ("program", "answer", "goal", "target")
+    return [s.model_copy(update={f: getattr(truth[s.scene_id], f) for f in fields}) if s.ground_truth_withheld else s
+            for s in scenes]
+
+
 def load_sequences(root: Path | str, split: str = "train") -> dict[str, list[Keyframe]]:
     """The oracle demonstrations of ``split``: keyframes in order, by scene id."""
     root = Path(root)

@@ -1,7 +1,8 @@
 """The primitive actions of the benchmark, executed for real on the simulated Panda.
 
-Every primitive plans from the ground-truth simulator state at its start, runs the control loop until its
-own termination condition (or its step budget), and reports success or a failure reason: ``unreachable``,
+Every primitive plans from the ground-truth simulator state at its start (``move`` and ``approach``: from
+the agent's estimate of the target where the vision track set one, :meth:`Simulation.planning_pose`), runs
+the control loop until its own termination condition (or its step budget), and reports success or a failure reason: ``unreachable``,
 ``ungraspable``, ``hand_full``, ``nothing_held``, ``grasp_missed``, ``object_dropped``, ``collision``,
 ``timeout`` or ``bad_target``. Grasps are friction grasps between the finger pads; nothing is attached.
 
@@ -184,8 +185,9 @@ def move(sim: Simulation, action: Action) -> PrimitiveResult:
     else:
         if not 0 <= action.target < sim.count or action.target == held:
             return _fail("bad_target")
-        top = sim.aabb(action.target)[1][2]
-        goal_xy = sim.pose(action.target)[0][:2] - offset
+        position, _, _, target_hi = sim.planning_pose(action.target)
+        top = target_hi[2]
+        goal_xy = position[:2] - offset
         if held is None:  # hover over the reachable part of the object (its far edge may be out of reach)
             goal_xy = _into_reach(goal_xy)
         goal_z = top + (CARRY_CLEARANCE + hang if held is not None else HOVER)
@@ -216,16 +218,16 @@ def approach(sim: Simulation, action: Action) -> PrimitiveResult:
     slot = sim.world.slots[sim.slots[i]]
     if slot.grasp is None or not sim.scene.objects[i].pickupable:
         return _fail("ungraspable")
-    position, _ = sim.pose(i)
+    position, yaw, _, target_hi = sim.planning_pose(i)
     obstacles = [(lo[:2], hi[:2], hi[2]) for lo, hi in (sim.aabb(j) for j in range(sim.count) if j != i)]
-    grasp = plan_grasp(slot.grasp, position, sim.yaw(i), obstacles, (TABLE_LO, TABLE_HI), reach=REACH)
+    grasp = plan_grasp(slot.grasp, position, yaw, obstacles, (TABLE_LO, TABLE_HI), reach=REACH)
     if not _reachable(grasp.position[:2]):
         return _fail("unreachable")
     sim.grasps[i] = grasp
     robot, budget = sim.robot, _Budget(BUDGET["approach"])
     robot.command_gripper(False, grasp.opening)
     rotation = gripper_down(grasp.yaw)
-    hover = sim.aabb(i)[1][2] + HOVER
+    hover = target_hi[2] + HOVER
     if not _travel(sim, grasp.position[:2], hover, rotation, budget, set(), 0.0):
         return _fail("timeout", budget.used)
     if _touches_anything(sim):

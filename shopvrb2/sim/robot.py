@@ -98,6 +98,7 @@ class Robot:
         self.finger_geoms = [np.flatnonzero(np.isin(model.geom_bodyid, [f, t])) for f, t in zip(fingers, tips, strict=True)]
         self.hand_geoms = np.asarray(world.robot_geoms)
         self.physics_steps = 0
+        self.step_hook: Callable[[], None] | None = None  # called after every control step (disturbances)
         self._integral = np.zeros(3)
         self.target_position, self.target_rotation = self.controller.site_pose(data)
 
@@ -107,6 +108,7 @@ class Robot:
         """Forget the integral term and the last target, and restore the default grip force (after staging)."""
         self._integral[:] = 0.0
         self.physics_steps = 0
+        self.step_hook = None
         self.set_grip_force(self.limits.grip_force)
         self.target_position, self.target_rotation = self.controller.site_pose(self.data)
 
@@ -158,6 +160,8 @@ class Robot:
         for _ in range(control_steps):
             self.controller.step(self.data, self.target_position + self._integral, self.target_rotation)
             self.physics_steps += SUBSTEPS
+            if self.step_hook is not None:
+                self.step_hook()
 
     def _integrate(self) -> None:
         error = self.target_position - self.data.site_xpos[self.controller.site]

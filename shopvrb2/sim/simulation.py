@@ -10,6 +10,7 @@ heuristics, all computed from contacts and poses of the simulator.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -28,6 +29,25 @@ RAISED_GAP = 0.02  # m between a raised object's bottom and what is under it
 TARE_SECONDS = 0.5  # the empty-hand scale zero is averaged over this long at the start
 
 
+def support_height(boxes: list[tuple[np.ndarray, np.ndarray]], lo: np.ndarray, hi: np.ndarray) -> float:
+    """The highest top, below ``lo``'s height, of the ``boxes`` under the xy box ``lo``..``hi`` (0: the table)."""
+    tops = [0.0]
+    for j_lo, j_hi in boxes:
+        if np.all(j_lo[:2] < hi[:2]) and np.all(j_hi[:2] > lo[:2]) and j_hi[2] <= lo[2] + 0.005:
+            tops.append(float(j_hi[2]))
+    return max(tops)
+
+
+@dataclass(frozen=True)
+class PoseEstimate:
+    """An agent's estimate of an object's pose and box, which ``move`` and ``approach`` plan from (vision track)."""
+
+    position: np.ndarray
+    yaw: float
+    aabb_min: np.ndarray
+    aabb_max: np.ndarray
+
+
 class Simulation:
     """The physics of one episode at a time on a pooled world (reuse it across episodes)."""
 
@@ -44,6 +64,7 @@ class Simulation:
         self.scale = WristScale(scale_noise, self.rng)
         self._owner = np.full(self.model.ngeom, OTHER, dtype=np.int64)
         self.grasps: dict[int, object] = {}  # object index → the GraspPose of the last approach
+        self.estimates: dict[int, PoseEstimate] = {}  # what move/approach plan from instead of the truth
 
     # -- episode ----------------------------------------------------------------------------------
 
@@ -62,6 +83,7 @@ class Simulation:
             owner[self.world.slots[slot].collision_geoms] = i
         self.measured = {"weight": {}, "stiffness": {}}
         self.grasps = {}
+        self.estimates = {}
         self.rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([seed, 0x5CA1E])))
         self.scale = WristScale(self.scale_noise, self.rng)
         self.robot.hold(START_SETTLE_STEPS)
@@ -88,6 +110,14 @@ class Simulation:
 
     def aabb(self, i: int) -> tuple[np.ndarray, np.ndarray]:
         return world_aabb(self.world, self.data, self.slots[i])
+
+    def planning_pose(self, i: int) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+        """(origin, yaw, aabb min, aabb max) of object ``i`` as the controller plans with it: the agent's
+        estimate where one is set, else the ground truth."""
+        estimate = self.estimates.get(i)
+        if estimate is not None:
+            return estimate.position, estimate.yaw, estimate.aabb_min, estimate.aabb_max
+        return (self.pose(i)[0], self.yaw(i), *self.aabb(i))
 
     def speed(self, i: int) -> float:
         slot = self.world.slots[self.slots[i]]
@@ -128,14 +158,10 @@ class Simulation:
 
     def support_height(self, lo: np.ndarray, hi: np.ndarray, exclude: int) -> float:
         """The highest top, below ``lo``'s height, of the objects under the xy box ``lo``..``hi`` (0: the table)."""
-        tops = [0.0]
-        for j in range(self.count):
-            if j == exclude:
-                continue
-            j_lo, j_hi = self.aabb(j)
-            if np.all(j_lo[:2] < hi[:2]) and np.all(j_hi[:2] > lo[:2]) and j_hi[2] <= lo[2] + 0.005:
-                tops.append(float(j_hi[2]))
-        return max(tops)
+        return support_height([self.aabb(j) for j in range(self.count) if j != exclude], lo, hi)
+
+    def gripper_closing(self) -> bool:
+        return self.robot.closing()
 
     def rests_on(self, top: int, bottom: int, pairs: set[tuple[int, int]] | None = None) -> bool:
         """``top`` touches ``bottom`` from above and is not held."""
@@ -166,6 +192,7 @@ class Simulation:
                 index=i, position=tuple(pos.tolist()), orientation=tuple(quat.tolist()), aabb_min=tuple(lo.tolist()),
                 aabb_max=tuple(hi.tolist()), in_gripper=held == i, approached=held != i and self.approached(i),
                 raised=held == i and self.is_raised(i, pairs), gripper_over=self.gripper_over(i),
+                touching=sorted(self.contacts_of(i, pairs)),
                 weight_g=self.measured["weight"].get(i), stiffness=self.measured["stiffness"].get(i)))
         return states
 
@@ -174,13 +201,18 @@ class Simulation:
         quat = np.zeros(4)
         mujoco.mju_mat2Quat(quat, rot.flatten())
         return RobotState(eef_position=tuple(pos.tolist()), eef_orientation=tuple(quat.tolist()),
-                          gripper_opening=self.robot.opening(), wrist_force=tuple(self.robot.wrist_force().tolist()),
+                          gripper_opening=self.robot.opening(), gripper_closing=self.robot.closing(), wrist_force=tuple(self.robot.wrist_force().tolist()),
                           arm_qpos=self.data.qpos[self.world.arm_qpos].tolist())
 
     def state_digest(self) -> bytes:
         """The exact physical state (qpos, qvel, warm start, actuator state) as bytes, for determinism checks."""
         d = self.data
         return b"".join(np.ascontiguousarray(a).tobytes() for a in (d.qpos, d.qvel, d.qacc_warmstart, d.ctrl, d.act))
+
+    def unstable(self) -> bool:
+        """Whether the physics diverged (non-finite state, or MuJoCo flagged a bad acceleration)."""
+        bad_qacc = self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0
+        return bool(bad_qacc or not np.all(np.isfinite(self.data.qpos)))
 
     def off_table(self) -> list[int]:
         """Objects that fell off the table (origin below the table top by more than 5 cm)."""

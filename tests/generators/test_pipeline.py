@@ -7,8 +7,6 @@ import sys
 import time
 from pathlib import Path
 
-from conftest import SMALL
-
 from shopvrb2.generators.config import GenerateConfig
 from shopvrb2.generators.pipeline import generate, plan, split_counts
 from shopvrb2.io.manifest import read_manifest
@@ -31,16 +29,16 @@ def test_plan_covers_every_index_once(tmp_path):
     assert {t.path.name for t in tasks} >= {"train-00000-of-00005.parquet", "val-00000-of-00001.parquet"}
 
 
-def test_two_workers_write_the_same_bytes_as_one_inline_run(small_dataset, tmp_path):
+def test_two_workers_write_the_same_bytes_as_one_inline_run(small_dataset, small_config, tmp_path):
     out = tmp_path / "parallel"
-    generate(SMALL, out, workers=2)
+    generate(small_config, out, workers=2)
     assert _files(out) == _files(small_dataset)
 
 
-def test_rerunning_a_finished_job_does_nothing(small_dataset):
+def test_rerunning_a_finished_job_does_nothing(small_dataset, small_config):
     before = _files(small_dataset)
-    summary = generate(SMALL, small_dataset, workers=0)
-    assert summary.made == 0 and summary.skipped == SMALL.scenes
+    summary = generate(small_config, small_dataset, workers=0)
+    assert summary.made == 0 and summary.skipped == small_config.scenes
     assert _files(small_dataset) == before
 
 
@@ -65,10 +63,10 @@ def test_a_killed_job_resumes_without_redoing_or_corrupting_shards(tmp_path):
     assert not list((out / "data").glob(".*"))  # no temp files left behind
 
 
-def test_manifest_records_settings_counts_and_hashes(small_dataset):
+def test_manifest_records_settings_counts_and_hashes(small_dataset, small_config):
     manifest = read_manifest(small_dataset)
-    assert manifest.seed == SMALL.seed and manifest.counts == {"train": 10, "val": 1, "test": 1}
-    assert manifest.settings == SMALL.recorded()
+    assert manifest.seed == small_config.seed and manifest.counts == {"train": 10, "val": 1, "test": 1}
+    assert manifest.settings == small_config.recorded()
     assert len(manifest.shards) == 5 and all(len(s.sha256) == 64 for s in manifest.shards)
 
 

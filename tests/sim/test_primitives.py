@@ -129,3 +129,26 @@ def test_staging_realises_stiffness_in_the_contacts():
     stage(world, data, [StagedObject(can, "metal", "red", 0.12, (0.5, 0.0, 0.0005), 0.0, stiffness=40000.0)])
     hard = world.model.geom_solref[world.slots[can].collision_geoms[0]]
     assert soft[0] < 0 and hard[0] < soft[0] < 0 and np.isfinite(hard).all()
+
+
+def test_success_checks_on_hand_built_final_states(sim):
+    from shopvrb2.sim.checks import answer_correct, goal_achieved, goal_holds
+
+    scene = _scene_with([dict(model="mug2", material="ceramic", weight_g=96.0, xy=(0.45, 0.12)),
+                         dict(model="plate1", material="ceramic", weight_g=288.0, xy=(0.55, -0.12))])
+    sim.reset(scene, seed=1)
+    assert goal_holds(sim, "move_to[right]", [0]) and not goal_holds(sim, "move_to[left]", [0])
+    assert not goal_holds(sim, "stack", [0, 1]) and not goal_holds(sim, "pick_up", [0])
+    for primitive in ("move", "approach", "close_gripper"):
+        assert act(sim, primitive, 0).success
+    assert not goal_holds(sim, "pick_up", [0]), "held but still on the table is not picked up"
+    assert act(sim, "lift", 0).success
+    assert goal_holds(sim, "pick_up", [0]) and not goal_holds(sim, "move_to[right]", [0]), "held is not moved"
+    for primitive, target in (("move", 1), ("lower", 0)):
+        assert act(sim, primitive, target).success
+    assert not goal_holds(sim, "stack", [0, 1]), "still in the hand: not stacked"
+    assert act(sim, "open_gripper").success
+    assert goal_achieved(sim, "stack", [0, 1]) and not goal_holds(sim, "stack", [1, 0])
+    assert answer_correct([105.0], [96.0]) and not answer_correct([107.0], [96.0])  # 10 g floor
+    assert answer_correct([545.0], [500.0]) and not answer_correct([560.0], [500.0])  # 10 % above 100 g
+    assert not answer_correct([96.0], [96.0, 50.0])

@@ -1,0 +1,295 @@
+"""``shopvrb2 evaluate``: run an agent on every episode of a split, in parallel, resumably.
+
+Episodes go out in chunks of ``chunk_size`` to an executor (a local process pool, or Ray); each worker keeps
+one simulator and one agent link (the agent in its own child process by default) for all its chunks. A
+finished chunk is written atomically to ``parts/``; a rerun of the same command skips finished chunks, so an
+interrupted evaluation loses at most the chunks in flight. At the end the parts are merged in scene order
+into ``results.parquet`` (one :class:`EpisodeResult` per episode) and ``actions.parquet`` (the agent's
+action log, for replay by ``shopvrb2 verify``), and ``summary.json`` and ``report.html`` are written.
+Results depend only on the dataset, the agent and the evaluation seed: not on workers, chunks or executor.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pyarrow.compute as pc
+
+from shopvrb2 import __version__
+from shopvrb2.errors import InvalidInputError, OutputDirError
+from shopvrb2.evaluator.disturb import disturbance_for
+from shopvrb2.evaluator.loading import load_agent_factory, resolve_spec
+from shopvrb2.evaluator.runner import Budgets, FrameEncoder, InProcessAgent, run_episode
+from shopvrb2.io.dataset import load_episodes
+from shopvrb2.io.layout import atomic_write_text
+from shopvrb2.io.manifest import read_manifest
+from shopvrb2.io.shards import read_shard, read_table, sha256_file, write_shard
+from shopvrb2.parallel import make_executor
+from shopvrb2.records import TRACKS, ActionLogEntry, EncodedImage, EpisodeResult, Scene, SubmissionMetadata
+
+ISOLATIONS = ("process", "inline")
+REMOTE_PREFIXES = ("tcp://", "ipc://")
+_NO_IMAGE = EncodedImage(bytes=b"", path="")
+
+
+@dataclass(frozen=True)
+class EvaluationConfig:
+    """What to evaluate and how. ``isolation='process'`` runs the agent in its own process with a per-call
+    time limit; ``'inline'`` calls it in the simulator's process (no time limit; for debugging)."""
+
+    agent: str
+    root: str
+    split: str = "test"
+    track: str = "state"
+    seed: int = 0
+    max_primitives: int = 60
+    disturb: bool = False
+    isolation: str = "process"
+    call_timeout: float = 10.0
+    episodes: int | None = None  # the first N episodes of the split (None: all)
+    chunk_size: int = 10
+    frame_size: tuple[int, int] = (320, 240)  # vision track and --record
+    record: bool = False
+    agent_version: str = ""
+    commit: str = ""
+
+
+@dataclass(frozen=True)
+class ChunkTask:
+    config: EvaluationConfig
+    start: int
+    scenes: list[Scene]
+    oracle: dict[str, tuple[int, int]]
+    out: str
+
+
+@dataclass
+class ChunkOutput:
+    start: int
+    results: list[EpisodeResult]
+    logs: list[ActionLogEntry]
+    videos: dict[str, bytes] = field(default_factory=dict)
+
+
+@dataclass
+class EvaluationRun:
+    """What an evaluation produced: the results in scene order, and how long it took."""
+
+    out: Path
+    results: list[EpisodeResult]
+    metadata: SubmissionMetadata
+    made: int
+    skipped: int
+    seconds: float
+
+
+def episode_seed(evaluation_seed: int, index: int) -> int:
+    """The seed of scene ``index``'s evaluation episode (sensor noise, disturbances)."""
+    return int(np.random.SeedSequence([evaluation_seed, index, 0xE7A1]).generate_state(1)[0])
+
+
+def oracle_costs(root: Path, split: str) -> dict[str, tuple[int, int]]:
+    """(primitives, measurements) of each scene's oracle demonstration, where the dataset has them."""
+    manifest = read_manifest(root)
+    costs: dict[str, list[int]] = {}
+    for shard in (s for s in manifest.sequence_shards if s.split == split):
+        table = read_table(root / shard.path, columns=["scene_id", "step", "result"])
+        measured = pc.struct_field(table.column("result"), "measured").to_pylist()
+        for scene_id, step, m in zip(table.column("scene_id").to_pylist(), table.column("step").to_pylist(), measured,
+                                     strict=True):
+            cost = costs.setdefault(scene_id, [0, 0])
+            cost[0] = max(cost[0], step)
+            cost[1] += bool(m)
+    return {k: (v[0], v[1]) for k, v in costs.items()}
+
+
+def _validate(config: EvaluationConfig) -> None:
+    if config.track not in TRACKS:
+        raise InvalidInputError(f"unknown track {config.track!r}; expected one of {', '.join(TRACKS)}")
+    if config.isolation not in ISOLATIONS:
+        raise InvalidInputError(f"unknown isolation {config.isolation!r}; expected one of {', '.join(ISOLATIONS)}")
+    if config.max_primitives < 1 or config.call_timeout <= 0 or config.chunk_size < 1:
+        raise InvalidInputError("max_primitives and chunk_size must be >= 1 and call_timeout > 0")
+    if not config.agent.startswith(REMOTE_PREFIXES):
+        load_agent_factory(config.agent)  # a bad agent fails here, in one line, before any work
+
+
+def _metadata(config: EvaluationConfig, episodes: int) -> SubmissionMetadata:
+    root = Path(config.root)
+    manifest = read_manifest(root)
+    return SubmissionMetadata(
+        agent=config.agent, agent_version=config.agent_version, track=config.track, commit=config.commit,
+        shopvrb2_version=__version__, dataset=manifest.dataset, dataset_fingerprint=sha256_file(root / "manifest.json"),
+        split=config.split, seed=config.seed, disturb=config.disturb, max_primitives=config.max_primitives,
+        episodes=episodes)
+
+
+def _claim_output(out: Path, metadata: SubmissionMetadata) -> None:
+    path = out / "metadata.json"
+    if path.exists():
+        try:
+            existing = SubmissionMetadata.model_validate_json(path.read_text())
+        except ValueError:
+            raise OutputDirError(f"{path}: not an evaluation's metadata; choose another --out") from None
+        if existing != metadata:
+            raise OutputDirError(f"{out} holds an evaluation with other settings ({_difference(existing, metadata)}); "
+                                 "use another --out or delete it")
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, metadata.model_dump_json(indent=2) + "\n")
+
+
+def _difference(a: SubmissionMetadata, b: SubmissionMetadata) -> str:
+    return ", ".join(f"{k}: {v!r} vs {getattr(b, k)!r}" for k, v in a.model_dump().items() if getattr(b, k) != v)
+
+
+def _part_paths(out: Path, start: int) -> tuple[Path, Path]:
+    return out / "parts" / f"results-{start:06d}.parquet", out / "parts" / f"actions-{start:06d}.parquet"
+
+
+def without_images(scene: Scene) -> Scene:
+    """The scene without its rendered images (workers need the state and the task, not the pictures)."""
+    return scene.model_copy(update={"image": _NO_IMAGE, "depth": _NO_IMAGE})
+
+
+def evaluate(config: EvaluationConfig, out: Path, *, workers: int = 1, executor: str = "local",
+             address: str | None = None, on_start: Callable[[int, int], None] | None = None,
+             on_chunk: Callable[[ChunkOutput], None] | None = None) -> EvaluationRun:
+    """Evaluate ``config.agent`` on ``config.split`` of ``config.root`` into ``out`` (see the module docstring)."""
+    t0 = time.perf_counter()
+    _validate(config)
+    root = Path(config.root)
+    scenes = load_episodes(root, config.split)[: config.episodes]
+    if not scenes:
+        raise InvalidInputError(f"split {config.split!r} of {root} has no episodes")
+    if any(not s.instruction for s in scenes):
+        raise InvalidInputError(f"{root} has scenes without tasks (generated without instructions); nothing to evaluate")
+    metadata = _metadata(config, len(scenes))
+    _claim_output(out, metadata)
+    config = replace(config, root=str(root.resolve()), agent=resolve_spec(config.agent))
+    costs = oracle_costs(root, config.split)
+    starts = range(0, len(scenes), config.chunk_size)
+    todo = [s for s in starts if not all(p.exists() for p in _part_paths(out, s))]
+    if on_start:
+        on_start(len(scenes), sum(min(config.chunk_size, len(scenes) - s) for s in starts if s not in todo))
+    tasks = [ChunkTask(config, s, [without_images(x) for x in scenes[s : s + config.chunk_size]],
+                       {x.scene_id: costs[x.scene_id] for x in scenes[s : s + config.chunk_size] if x.scene_id in costs},
+                       str(out)) for s in todo]
+    made = 0
+    with make_executor(executor, workers, address=address) as pool:
+        for output in pool.map_unordered(run_chunk, tasks):
+            _write_chunk(out, output)
+            made += len(output.results)
+            if on_chunk:
+                on_chunk(output)
+    results = _merge(out, list(starts))
+    return EvaluationRun(out, results, metadata, made, len(scenes) - made, time.perf_counter() - t0)
+
+
+def _write_chunk(out: Path, output: ChunkOutput) -> None:
+    for scene_id, gif in output.videos.items():
+        (out / "videos").mkdir(exist_ok=True)
+        (out / "videos" / f"{scene_id}.gif").write_bytes(gif)
+    results_path, actions_path = _part_paths(out, output.start)
+    results_path.parent.mkdir(exist_ok=True)
+    write_shard(actions_path, output.logs, ActionLogEntry)
+    write_shard(results_path, output.results, EpisodeResult)  # last: its presence marks the chunk done
+
+
+def _merge(out: Path, starts: list[int]) -> list[EpisodeResult]:
+    results = [r for s in starts for r in read_shard(_part_paths(out, s)[0], EpisodeResult)]
+    logs = [e for s in starts for e in read_shard(_part_paths(out, s)[1], ActionLogEntry)]
+    write_shard(out / "results.parquet", results, EpisodeResult)
+    write_shard(out / "actions.parquet", logs, ActionLogEntry)
+    return results
+
+
+def write_reports(run: EvaluationRun, workers: int, executor: str):
+    """``summary.json`` (with the run's wall time) and ``report.html`` beside the results; returns the summary."""
+    from shopvrb2.evaluator.metrics import summarize
+    from shopvrb2.evaluator.report import write_html_report
+
+    summary = summarize(run.results)
+    payload = {"metadata": run.metadata.model_dump(), "summary": json.loads(summary.to_json()),
+               "run": {"seconds": round(run.seconds, 2), "episodes_run": run.made, "episodes_resumed": run.skipped,
+                       "workers": workers, "executor": executor}}
+    atomic_write_text(run.out / "summary.json", json.dumps(payload, indent=2) + "\n")
+    write_html_report(summary, run.results, run.metadata, run.out / "report.html")
+    return summary
+
+
+# -- worker side --------------------------------------------------------------------------------------
+
+
+@lru_cache(maxsize=2)
+def worker_simulation(dataset: str):
+    from shopvrb2.sim.simulation import Simulation
+    from shopvrb2.world.assembly import build_world
+
+    return Simulation(build_world(dataset))
+
+
+@lru_cache(maxsize=2)
+def _frames(dataset: str, size: tuple[int, int]) -> FrameEncoder:
+    return FrameEncoder(worker_simulation(dataset), *size)
+
+
+@lru_cache(maxsize=2)
+def _agent_link(spec: str, isolation: str, call_timeout: float):
+    from shopvrb2.evaluator.remote import AgentProcess, RemoteAgent
+
+    if spec.startswith(REMOTE_PREFIXES):
+        return RemoteAgent(spec, call_timeout)
+    if isolation == "inline":
+        return InProcessAgent(load_agent_factory(spec)())
+    return AgentProcess(spec, call_timeout)
+
+
+def run_chunk(task: ChunkTask) -> ChunkOutput:
+    """Run one chunk of episodes (in a worker; the simulator and the agent link are kept per process)."""
+    config = task.config
+    dataset = task.scenes[0].dataset
+    sim = worker_simulation(dataset)
+    agent = _agent_link(config.agent, config.isolation, config.call_timeout)
+    frames = _frames(dataset, config.frame_size) if config.track == "vision" or config.record else None
+    budgets = Budgets(max_primitives=config.max_primitives)
+    output = ChunkOutput(task.start, [], [])
+    for scene in task.scenes:
+        seed = episode_seed(config.seed, scene.index)
+        disturbance = disturbance_for(scene.index, seed) if config.disturb else None
+        recorder = _Recorder(frames) if config.record else None
+        result, log = run_episode(sim, scene, agent, track=config.track, seed=seed, budgets=budgets,
+                                  disturbance=disturbance, frames=frames if config.track == "vision" else None,
+                                  dataset_root=config.root, on_keyframe=recorder)
+        primitives, measurements = task.oracle.get(scene.scene_id, (-1, -1))
+        output.results.append(result.model_copy(update={"oracle_primitives": primitives,
+                                                        "oracle_measurements": measurements}))
+        output.logs.extend(log)
+        if recorder is not None:
+            output.videos[scene.scene_id] = recorder.gif()
+    return output
+
+
+class _Recorder:
+    """Collects one frame per keyframe and encodes the rollout as an animated GIF (``--record``)."""
+
+    def __init__(self, frames: FrameEncoder) -> None:
+        self.frames, self.images = frames, []
+
+    def __call__(self) -> None:
+        from PIL import Image
+
+        rgb, _ = self.frames.renderer.rgb_depth(self.frames.sim.data)
+        self.images.append(Image.fromarray(rgb))
+
+    def gif(self) -> bytes:
+        import io
+
+        buffer = io.BytesIO()
+        self.images[0].save(buffer, format="GIF", save_all=True, append_images=self.images[1:], duration=600, loop=0)
+        return buffer.getvalue()

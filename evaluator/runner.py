@@ -1,0 +1,274 @@
+"""One evaluation episode, closed loop: the agent picks an action, the robot executes it in MuJoCo, the
+keyframe observation goes back, until the agent answers, says done or gives up, or a budget or check ends it.
+
+Every episode ends with one :class:`~shopvrb2.evaluator.codes.ExitCode`. Primitive failures (a missed grasp,
+an unreachable target) are reported to the agent in the next observation and the episode goes on, so an
+agent can recover; a primitive that does not finish within its step budget is an ``execution_error``
+(MuBlE's rule). Success is checked on the ground-truth simulator state (:mod:`shopvrb2.sim.checks`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from shopvrb2.evaluator.codes import GIVE_UP_CODES, ExitCode
+from shopvrb2.evaluator.disturb import Disturbance
+from shopvrb2.evaluator.protocol import MalformedAction, parse_action
+from shopvrb2.generators.scenes import depth_millimetres, encode_png
+from shopvrb2.records import (
+    Action,
+    ActionLogEntry,
+    AgentAction,
+    EpisodeInfo,
+    EpisodeResult,
+    Observation,
+    PrimitiveResult,
+    Scene,
+    TargetEstimate,
+    VisibleObject,
+)
+from shopvrb2.sim.checks import answer_correct, goal_achieved
+from shopvrb2.sim.primitives import execute
+from shopvrb2.sim.simulation import PoseEstimate, Simulation
+
+LOOP_REPEATS = 3  # the same action from the same state this many times is a loop
+ASSOCIATION_MARGIN = 0.03  # m: an estimate names the object whose footprint (grown by this) holds its position
+
+
+@dataclass(frozen=True)
+class Budgets:
+    """Episode limits. ``max_primitives`` defaults to 60 (the longest oracle demonstration is under 50)."""
+
+    max_primitives: int = 60
+    loop_repeats: int = LOOP_REPEATS
+
+
+class AgentFailure(Exception):
+    """The agent crashed or hung: ends the episode with ``code``."""
+
+    def __init__(self, code: ExitCode, detail: str) -> None:
+        super().__init__(detail)
+        self.code, self.detail = code, detail
+
+
+class AgentLink(Protocol):
+    """How the runner talks to an agent: in this process, in a child process, or over ZMQ."""
+
+    def reset(self, episode: EpisodeInfo) -> None: ...
+
+    def act(self, observation: Observation) -> Any: ...
+
+
+class InProcessAgent:
+    """Calls an agent object directly; an exception is an ``agent_crash`` (no time limit in-process)."""
+
+    def __init__(self, agent) -> None:
+        self.agent = agent
+
+    def reset(self, episode: EpisodeInfo) -> None:
+        self._call(self.agent.reset, episode)
+
+    def act(self, observation: Observation) -> Any:
+        return self._call(self.agent.act, observation)
+
+    @staticmethod
+    def _call(method, arg):
+        try:
+            return method(arg)
+        except Exception as exc:  # the agent's own bug: the episode ends, the evaluation goes on
+            raise AgentFailure(ExitCode.AGENT_CRASH, f"{type(exc).__name__}: {exc}") from None
+
+
+class FrameEncoder:
+    """RGB (PNG) and depth (16-bit PNG, mm) of the scene camera for the vision track."""
+
+    def __init__(self, sim: Simulation, width: int, height: int) -> None:
+        from shopvrb2.render import SceneRenderer
+
+        self.sim = sim
+        self.renderer = SceneRenderer(sim.world, width, height)
+
+    def frames(self) -> tuple[bytes, bytes]:
+        rgb, depth = self.renderer.rgb_depth(self.sim.data)
+        return encode_png(rgb, 1), encode_png(depth_millimetres(depth), 1)
+
+    def close(self) -> None:
+        self.renderer.close()
+
+
+@dataclass
+class _Episode:
+    """The running tally of one episode."""
+
+    primitives: int = 0
+    failed: int = 0
+    measurements: int = 0
+    answer: list[float] = field(default_factory=list)
+    log: list[ActionLogEntry] = field(default_factory=list)
+    seen: Counter = field(default_factory=Counter)
+    digest: Any = field(default_factory=hashlib.sha256)
+
+
+def episode_info(scene: Scene, track: str, seed: int, budgets: Budgets, dataset_root: str) -> EpisodeInfo:
+    """What the agent is told at the start: never the program, answer, goal or hidden properties."""
+    objects = [VisibleObject(index=o.index, name=o.name, shape=o.shape, size=o.size, material=o.material, colour=o.colour)
+               for o in scene.objects] if track == "state" else []
+    return EpisodeInfo(scene_id=scene.scene_id, dataset=scene.dataset, split=scene.split, index=scene.index, seed=seed,
+                       instruction=scene.instruction, track=track, max_primitives=budgets.max_primitives,
+                       camera=scene.camera, objects=objects, dataset_root=dataset_root)
+
+
+def observe(sim: Simulation, track: str, step: int, action: AgentAction | None, result: PrimitiveResult | None,
+            frames: FrameEncoder | None) -> Observation:
+    """The keyframe observation of the track: the scene graph (state) or RGB-D (vision), with proprioception."""
+    if track == "state":
+        return Observation(step=step, track=track, sim_time=round(sim.sim_time, 4), robot=sim.robot_state(),
+                           last_action=action, result=result, objects=sim.object_states())
+    rgb, depth = frames.frames() if frames is not None else (b"", b"")  # no frames: a replay needs none
+    return Observation(step=step, track=track, sim_time=round(sim.sim_time, 4), robot=sim.robot_state(),
+                       last_action=action, result=result, rgb=rgb, depth=depth)
+
+
+def estimate_to_pose(estimate: TargetEstimate) -> PoseEstimate:
+    """The pose and world box the controller plans with, from an agent's estimate."""
+    w, x, y, z = estimate.orientation
+    rotation = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    sx, sy, sz = estimate.size
+    corners = np.array([[a * sx / 2, b * sy / 2, c * sz] for a in (-1, 1) for b in (-1, 1) for c in (0, 1)])
+    world = corners @ rotation.T + np.asarray(estimate.position)
+    return PoseEstimate(np.asarray(estimate.position, dtype=np.float64), float(np.arctan2(rotation[1, 0], rotation[0, 0])),
+                        world.min(axis=0), world.max(axis=0))
+
+
+def associate(sim: Simulation, estimate: TargetEstimate) -> int | None:
+    """The object an estimate refers to: the one of that category whose footprint holds the estimated
+    position (else any object's), nearest first; None if no footprint holds it."""
+    xy = np.asarray(estimate.position[:2])
+    candidates = []
+    for i in range(sim.count):
+        lo, hi = sim.aabb(i)
+        if np.all(xy >= lo[:2] - ASSOCIATION_MARGIN) and np.all(xy <= hi[:2] + ASSOCIATION_MARGIN):
+            same = sim.scene.objects[i].name == estimate.category
+            candidates.append((not same, float(np.linalg.norm(sim.pose(i)[0][:2] - xy)), i))
+    return min(candidates)[2] if candidates else None
+
+
+def _state_key(sim: Simulation) -> tuple:
+    """A coarse signature of the state (1 cm), to tell a repeated action without progress."""
+    objects = tuple(tuple(np.round(sim.pose(i)[0] * 100).astype(int).tolist()) for i in range(sim.count))
+    hand = tuple(np.round(sim.robot.eef_pose()[0] * 100).astype(int).tolist())
+    measured = tuple(sorted((p, i) for p, values in sim.measured.items() for i in values))
+    return sim.held_object(), objects, hand, measured
+
+
+def _to_sim_action(sim: Simulation, action: AgentAction) -> tuple[Action, PoseEstimate | None]:
+    if action.estimate is None:
+        return Action(primitive=action.primitive, target=action.target, side=action.side), None
+    target = associate(sim, action.estimate)
+    return Action(primitive=action.primitive, target=-1 if target is None else target), estimate_to_pose(action.estimate)
+
+
+def _execute(sim: Simulation, action: AgentAction) -> PrimitiveResult:
+    sim_action, estimate = _to_sim_action(sim, action)
+    if estimate is not None and sim_action.target < 0 and action.primitive in ("move", "approach"):
+        return PrimitiveResult(success=False, reason="bad_target")
+    if estimate is not None and sim_action.target >= 0:
+        sim.estimates[sim_action.target] = estimate
+    try:
+        return execute(sim, sim_action)
+    finally:
+        sim.estimates.clear()
+
+
+def _finish(scene: Scene, action: AgentAction, sim: Simulation) -> tuple[ExitCode, str]:
+    """The code of a terminal action (answer, done, give up) on the ground-truth state."""
+    query = not scene.goal
+    if action.kind == "give_up":
+        return GIVE_UP_CODES[action.reason], "the agent gave up"
+    if action.kind == "answer":
+        if not query:
+            return ExitCode.TASK_FAILURE, "answered an action task"
+        ok = answer_correct(action.values, scene.answer)
+        return (ExitCode.CORRECT_ANSWER if ok else ExitCode.INCORRECT_ANSWER), f"answer {action.values}, truth {scene.answer}"
+    if query:
+        return ExitCode.INCORRECT_ANSWER, "said done on a query without answering"
+    ok = goal_achieved(sim, scene.goal, list(scene.target))
+    return (ExitCode.TASK_SUCCESS if ok else ExitCode.TASK_FAILURE), f"goal {scene.goal} {list(scene.target)}"
+
+
+def run_episode(sim: Simulation, scene: Scene, agent: AgentLink, *, track: str, seed: int, budgets: Budgets = Budgets(),
+                disturbance: Disturbance | None = None, frames: FrameEncoder | None = None,
+                dataset_root: str = "", on_keyframe: Callable[[], None] | None = None,
+                ) -> tuple[EpisodeResult, list[ActionLogEntry]]:
+    """Run ``agent`` on ``scene`` (with its ground truth) from the scene's initial state; return the result
+    and the agent's action log. ``on_keyframe`` is called at every keyframe (to record a rollout)."""
+    sim.reset(scene, seed)
+    if disturbance is not None:
+        disturbance.start(sim)
+    tally = _Episode()
+    tally.digest.update(sim.state_digest())
+    code, detail = _loop(sim, scene, agent, track, seed, budgets, disturbance, frames, dataset_root, tally,
+                         on_keyframe or (lambda: None))
+    if disturbance is not None:
+        disturbance.finish(sim)
+        detail = f"{detail} [{disturbance.note or 'not triggered'}]"
+    result = EpisodeResult(
+        scene_id=scene.scene_id, index=scene.index, split=scene.split, family=scene.family, track=track, seed=seed,
+        disturbance=disturbance.kind if disturbance else "", code=code.value, success=code.success, detail=detail,
+        primitives=tally.primitives, failed_primitives=tally.failed, measurements=tally.measurements,
+        answer=tally.answer, sim_seconds=round(sim.sim_time, 3), digest=tally.digest.hexdigest())
+    return result, tally.log
+
+
+def _loop(sim, scene, agent, track, seed, budgets, disturbance, frames, dataset_root, tally,
+          on_keyframe) -> tuple[ExitCode, str]:
+    try:
+        agent.reset(episode_info(scene, track, seed, budgets, dataset_root))
+        on_keyframe()
+        observation = observe(sim, track, 0, None, None, frames)
+        for step in range(1, budgets.max_primitives + 2):
+            try:
+                action = parse_action(agent.act(observation), track)
+            except MalformedAction as exc:
+                return ExitCode.MALFORMED_ACTION, str(exc)
+            tally.log.append(ActionLogEntry(scene_id=scene.scene_id, step=step, action=action, digest=""))
+            if action.kind != "primitive":
+                tally.answer = list(action.values)
+                code = _finish(scene, action, sim)
+                tally.log[-1] = tally.log[-1].model_copy(update={"digest": tally.digest.hexdigest()})
+                return code
+            if tally.primitives >= budgets.max_primitives:
+                return ExitCode.TIMEOUT, f"{budgets.max_primitives} primitives used"
+            key = (str(action), action.estimate, _state_key(sim))
+            tally.seen[key] += 1
+            if tally.seen[key] >= budgets.loop_repeats:
+                return ExitCode.LOOP_DETECTED, f"{action} from the same state {budgets.loop_repeats} times"
+            if disturbance is not None:
+                disturbance.before_primitive(sim, action, step)
+            result = _execute(sim, action)
+            if disturbance is not None:
+                disturbance.after_primitive(sim, step)
+            tally.primitives += 1
+            tally.failed += not result.success
+            tally.measurements += bool(result.measured) and result.value is not None
+            tally.digest.update(sim.state_digest())
+            tally.log[-1] = tally.log[-1].model_copy(update={"digest": tally.digest.hexdigest()})
+            if sim.unstable():
+                return ExitCode.PHYSICS_ERROR, "the simulation went unstable"
+            if sim.off_table():
+                return ExitCode.PHYSICS_ERROR, f"object {sim.off_table()[0]} fell off the table"
+            if result.reason == "timeout":
+                return ExitCode.EXECUTION_ERROR, f"{action} did not finish in its step budget"
+            on_keyframe()
+            observation = observe(sim, track, step, action, result, frames)
+        return ExitCode.TIMEOUT, f"{budgets.max_primitives} primitives used"
+    except AgentFailure as failure:
+        return failure.code, failure.detail

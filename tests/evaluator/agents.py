@@ -1,0 +1,75 @@
+"""Purpose-built agents, one per way an episode can end (loaded by file path, so they also run in a child
+process). Each is a few lines on purpose: the harness, not the agent, is under test."""
+
+from __future__ import annotations
+
+import os
+import time
+
+from shopvrb2.evaluator.protocol import answer, done, give_up, primitive
+
+
+class _Agent:
+    def reset(self, episode):
+        self.episode = episode
+
+
+class WrongAnswer(_Agent):
+    def act(self, observation):
+        return answer(*[1.0] * 5)
+
+
+class DoneAtOnce(_Agent):
+    def act(self, observation):
+        return done()
+
+
+class Wanders(_Agent):
+    """Moves from object to object forever (each move changes the state, so it is no loop)."""
+
+    def act(self, observation):
+        return primitive("move", observation.step % len(self.episode.objects))
+
+
+class Repeats(_Agent):
+    def act(self, observation):
+        return primitive("open_gripper")
+
+
+class Crashes(_Agent):
+    def act(self, observation):
+        raise RuntimeError("boom")
+
+
+class Hangs(_Agent):
+    def act(self, observation):
+        time.sleep(120)
+
+
+class Garbage(_Agent):
+    def act(self, observation):
+        return {"primitive": "fly", "target": 1}
+
+
+class Dies(_Agent):
+    def act(self, observation):
+        os._exit(3)
+
+
+class GivesUp(_Agent):
+    def act(self, observation):
+        return give_up("recognition_error")
+
+
+class ShortDicts(_Agent):
+    """Answers with the plain-dict form of the protocol: one move, then done."""
+
+    def act(self, observation):
+        return {"primitive": "move", "target": 0} if observation.step == 0 else {"done": True}
+
+
+class MovesAndWaits(_Agent):
+    """One move, then done: for the physics and execution-error tests, whose endings are staged."""
+
+    def act(self, observation):
+        return primitive("move", 0) if observation.step == 0 else done()

@@ -1,0 +1,218 @@
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from shopvrb2.errors import InvalidInputError
+from shopvrb2.evaluator.codes import CATEGORIES, ExitCode
+from shopvrb2.evaluator.leaderboard import load_entry, rank_entries, render_leaderboard
+from shopvrb2.io.shards import write_shard
+from shopvrb2.records import EpisodeResult, SubmissionMetadata
+
+FAMILIES = ("measure_weight_single", "stack", "stack_order")
+
+
+def _chromium() -> str:
+    for name in ("chromium-headless-shell", "chromium", "chromium-browser"):
+        if found := shutil.which(name):
+            return found
+    for path in ("/usr/lib/chromium/chromium-headless-shell", "/usr/lib/chromium/chromium"):
+        if Path(path).exists():
+            return path
+    pytest.fail(
+        "no headless Chromium found: install the Debian package chromium-headless-shell (scripts/setup.sh)"
+    )
+
+
+def _dump_dom(page: Path, tmp_path: Path) -> str:
+    run = subprocess.run(
+        [
+            _chromium(),
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            f"--user-data-dir={tmp_path / 'profile'}",
+            "--dump-dom",
+            page.resolve().as_uri(),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    return run.stdout
+
+
+def _submission(
+    folder: Path, agent: str, results: list[EpisodeResult], verify: bool, version: str = "1.0"
+) -> Path:
+    folder.mkdir(parents=True)
+    metadata = SubmissionMetadata(
+        agent=agent,
+        agent_version=version,
+        track="state",
+        commit=f"{agent}0123456789abcdef",
+        shopvrb2_version="0.1.0",
+        dataset="SHOP-VRB2",
+        dataset_fingerprint="f" * 64,
+        split="test",
+        seed=0,
+        max_primitives=50,
+        episodes=len(results),
+    )
+    (folder / "metadata.json").write_text(metadata.model_dump_json(indent=2))
+    sha = write_shard(folder / "results.parquet", results, EpisodeResult)
+    if verify:
+        (folder / "verification.json").write_text(json.dumps({"ok": True, "results_sha256": sha}))
+    return folder
+
+
+def _results(result, successes: int, n: int) -> list[EpisodeResult]:
+    return [
+        result(
+            k, FAMILIES[k % len(FAMILIES)], ExitCode.TASK_SUCCESS if k < successes else ExitCode.LOOP_DETECTED
+        )
+        for k in range(n)
+    ]
+
+
+@pytest.fixture
+def submissions(tmp_path, result):
+    """Three submissions: 'alpha' 8/10 verified, 'beta' 16/20 unverified (same rate, more episodes),
+    'gamma' 3/10 verified."""
+    root = tmp_path / "submissions"
+    return [
+        _submission(root / "alpha", "alpha", _results(result, 8, 10), verify=True),
+        _submission(root / "beta", "beta", _results(result, 16, 20), verify=False),
+        _submission(root / "gamma", "gamma", _results(result, 3, 10), verify=True),
+    ]
+
+
+def test_load_entry_recomputes_from_rows(submissions):
+    alpha = submissions[0]
+    # a claimed summary is never read
+    (alpha / "summary.json").write_text(json.dumps({"overall": {"rate": 1.0}}))
+    entry = load_entry(alpha)
+    assert entry.name == "alpha" and entry.verified
+    assert (entry.summary.overall.n, entry.summary.overall.successes) == (10, 8)
+    assert [f.family for f in entry.summary.families] == list(FAMILIES)
+    assert load_entry(alpha, name="alpha (rerun)").name == "alpha (rerun)"
+    assert [e.name for e in rank_entries([load_entry(s) for s in submissions])] == ["beta", "alpha", "gamma"]
+
+
+def test_tampered_results_are_not_verified(submissions, result):
+    alpha = submissions[0]
+    rows = _results(result, 8, 10)
+    rows[9] = rows[9].model_copy(update={"code": ExitCode.TASK_SUCCESS.value, "success": True})
+    write_shard(alpha / "results.parquet", rows, EpisodeResult)  # changed after verification.json was written
+    entry = load_entry(alpha)
+    assert not entry.verified and entry.summary.overall.successes == 9
+    claim = json.loads((alpha / "verification.json").read_text())
+    claim["results_sha256"] = hashlib.sha256((alpha / "results.parquet").read_bytes()).hexdigest()
+    (alpha / "verification.json").write_text(json.dumps({**claim, "ok": False}))
+    assert not load_entry(alpha).verified  # a failed replay is not a verification either
+    (alpha / "verification.json").write_text("{not json")
+    assert not load_entry(alpha).verified
+
+
+def test_missing_or_malformed_files_name_the_file(submissions):
+    alpha, beta, gamma = submissions
+    (alpha / "metadata.json").unlink()
+    with pytest.raises(InvalidInputError) as missing:
+        load_entry(alpha)
+    message = str(missing.value)
+    assert "\n" not in message and message.startswith(str(alpha / "metadata.json")) and "missing" in message
+
+    (beta / "results.parquet").write_bytes(b"not parquet at all")
+    with pytest.raises(InvalidInputError, match=r"results\.parquet: not a readable Parquet file") as bad:
+        load_entry(beta)
+    assert "\n" not in str(bad.value)
+
+    (gamma / "metadata.json").write_text('{"agent": "gamma"}')
+    with pytest.raises(
+        InvalidInputError, match=r"metadata\.json: not valid submission metadata \(track: Field required\)"
+    ):
+        load_entry(gamma)
+    (gamma / "metadata.json").unlink()
+    with pytest.raises(InvalidInputError, match=r"metadata\.json: missing"):
+        load_entry(gamma)
+
+
+def test_rows_that_are_not_episode_results_are_refused(tmp_path, result):
+    folder = _submission(tmp_path / "odd", "odd", _results(result, 1, 2), verify=False)
+    pq.write_table(pa.table({"scene_id": ["x"], "success": [True]}), folder / "results.parquet")
+    with pytest.raises(
+        InvalidInputError, match=r"results\.parquet: row 0 is not a valid EpisodeResult \(index: Field required\)"
+    ):
+        load_entry(folder)
+    rows = [r.model_copy(update={"code": "exploded"}) for r in _results(result, 1, 2)]
+    write_shard(folder / "results.parquet", rows, EpisodeResult)
+    with pytest.raises(
+        InvalidInputError, match=r"results\.parquet: episode '\w+': unknown exit code 'exploded'"
+    ):
+        load_entry(folder)
+
+
+def test_leaderboard_renders_in_headless_chromium(submissions, tmp_path):
+    page = render_leaderboard([load_entry(s) for s in submissions], tmp_path / "site")
+    assert page == tmp_path / "site" / "index.html"
+    html = page.read_text(encoding="utf-8")
+    assert not re.search(r"<(script|link|img)\b|\bsrc=|https?://", html)  # no external resources
+    dom = _dump_dom(page, tmp_path)
+    rows = re.findall(
+        r'<tr class="entry" data-agent="([^"]+)" data-verified="(true|false)">(.*?)</tr>', dom, flags=re.S
+    )
+    assert [(agent, verified) for agent, verified, _ in rows] == [
+        ("beta", "false"),
+        ("alpha", "true"),
+        ("gamma", "true"),
+    ]
+    cells = {
+        agent: [
+            re.sub(r"\s+", " ", re.sub(r"<[^>]+>", "", c)).strip()
+            for c in re.findall(r"<td[^>]*>(.*?)</td>", body, flags=re.S)
+        ]
+        for agent, _, body in rows
+    }
+    assert [cells[a][0] for a in ("beta", "alpha", "gamma")] == ["1", "2", "3"]  # rank
+    assert cells["alpha"][1:8] == [
+        "alpha ✓ verified by replay",
+        "1.0",
+        "state",
+        "alpha0123456",
+        "10",
+        "80.0",
+        "49.0–94.3",
+    ]
+    assert cells["beta"][1] == "beta ✗ not verified" and cells["gamma"][1] == "gamma ✓ verified by replay"
+    assert 'title="alpha0123456789abcdef"' in rows[1][2]  # the full commit on hover
+    # per-family columns, in Table I order: alpha's episodes 0-7 succeed; family = index mod 3 → 3/4, 3/3, 2/3
+    assert re.findall(r'<th class="family">([^<]+)</th>', dom) == list(FAMILIES)
+    family = dict(re.findall(r'<td class="family" data-family="([^"]+)">([^<]+)</td>', rows[1][2]))
+    assert family == {"measure_weight_single": "75.0", "stack": "100.0", "stack_order": "66.7"}
+    # the failure breakdown: one column per outcome category
+    shares = dict(re.findall(r'data-category="([^"]+)">([^<]+)</td>', rows[2][2]))
+    assert list(shares) == list(CATEGORIES)
+    assert (
+        shares["Task success"] == "30.0"
+        and shares["Loop detected"] == "70.0"
+        and shares["Physics error"] == "0.0"
+    )
+
+
+def test_boards_are_split_by_dataset_and_split(submissions, tmp_path):
+    entries = [load_entry(s) for s in submissions]
+    ycb = entries[2].model_copy(
+        update={"metadata": entries[2].metadata.model_copy(update={"dataset": "YCB-VRB"})}
+    )
+    html = render_leaderboard([entries[0], entries[1], ycb], tmp_path / "site").read_text(encoding="utf-8")
+    assert re.findall(r"<h2>([^<]+)</h2>", html) == ["SHOP-VRB2 / test", "YCB-VRB / test"]
+    assert re.findall(r'<td class="rank">(\d+)</td>', html) == ["1", "2", "1"]
