@@ -63,7 +63,7 @@ class ObservedScene:
 
 @lru_cache(maxsize=4)
 def _episodes(root: str, split: str) -> dict[str, Scene]:
-    return {s.scene_id: s for s in load_episodes(root, split)}
+    return {s.scene_id: s for s in load_episodes(root, split, images=False)}
 
 
 class OracleAgent:

@@ -45,39 +45,58 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--small", type=int, default=10, help="episodes for the overhead and executor runs")
     parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--parts", default="oracle,overhead,executors", help="which measurements to (re)run")
     args = parser.parse_args()
     root = _dataset(args.episodes, args.workers)
+    parts = args.parts.split(",")
+    path = RESULTS / "evaluation.json"
+    report = json.loads(path.read_text()) if path.exists() else {}
+    report["small"] = args.small
 
-    seconds, results = run_oracle(root, args.episodes, args.workers)
+    if "oracle" in parts:
+        report["oracle"] = measure_oracle(root, args.episodes, args.workers)
+    if "overhead" in parts:
+        report["overhead"] = measure_overhead(root, args.small, args.repeats)
+    if "executors" in parts:
+        report["executors"] = measure_executors(root, args.small)
+    RESULTS.mkdir(exist_ok=True)
+    path.write_text(json.dumps(report, indent=2) + "\n")
+    print(json.dumps(report, indent=2))
+
+
+def measure_oracle(root: Path, episodes: int, workers: int) -> dict:
+    seconds, results = run_oracle(root, episodes, workers)
     families = Counter(r.family for r in results)
     successes = Counter(r.family for r in results if r.success)
-    oracle = {"episodes": len(results), "workers": args.workers, "seconds": round(seconds, 1),
+    return {"episodes": len(results), "workers": workers, "seconds": round(seconds, 1),
               "seconds_per_episode": round(seconds / len(results), 2),
               "projected_test_split_minutes": round(seconds / len(results) * TEST_SPLIT / 60, 1),
               "success": round(sum(successes.values()) / len(results), 3),
               "success_per_family": {f: f"{successes[f]}/{n}" for f, n in families.items()},
               "failures": [f"{r.scene_id} {r.code}: {r.detail}" for r in results if not r.success],
               "median_sim_seconds": statistics.median(r.sim_seconds for r in results)}
-    print(json.dumps(oracle, indent=2))
 
-    times = {"inline": [], "process": []}
-    for _ in range(args.repeats):
-        for isolation in ("inline", "process"):
-            times[isolation].append(run_oracle(root, args.small, 1, isolation=isolation)[0])
-    overhead = {k: statistics.median(v) for k, v in times.items()}
+
+def measure_overhead(root: Path, episodes: int, repeats: int) -> dict:
+    """One worker; the agent in-process vs in its own process, alternated; medians and their ratio."""
+    times: dict[str, list[float]] = {"inline": [], "process": []}
+    for _ in range(repeats):
+        for isolation in times:
+            times[isolation].append(run_oracle(root, episodes, 1, isolation=isolation)[0])
+    overhead = {k: round(statistics.median(v), 1) for k, v in times.items()}
     overhead["ratio_process_vs_inline"] = round(overhead["process"] / overhead["inline"], 3)
-    print(json.dumps(overhead, indent=2))
+    return overhead
 
+
+def measure_executors(root: Path, episodes: int) -> dict:
+    """Wall seconds on the process pool and on a local Ray cluster, with 1 and 2 workers."""
     executors = {}
     for executor in ("local", "ray"):
         for workers in (1, 2):
-            executors[f"{executor}-{workers}"] = round(run_oracle(root, args.small, workers, executor=executor)[0], 1)
-    executors["ray_vs_local_1"] = round(executors["ray-1"] / executors["local-1"], 3)
-    executors["ray_vs_local_2"] = round(executors["ray-2"] / executors["local-2"], 3)
-    print(json.dumps(executors, indent=2))
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "evaluation.json").write_text(json.dumps(
-        {"oracle": oracle, "overhead": overhead, "executors": executors, "small": args.small}, indent=2) + "\n")
+            executors[f"{executor}-{workers}"] = round(run_oracle(root, episodes, workers, executor=executor)[0], 1)
+    for workers in (1, 2):
+        executors[f"ray_vs_local_{workers}"] = round(executors[f"ray-{workers}"] / executors[f"local-{workers}"], 3)
+    return executors
 
 
 def run_oracle(root: Path, episodes: int, workers: int, isolation: str = "process",

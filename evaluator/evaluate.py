@@ -1,9 +1,10 @@
 """``shopvrb2 evaluate``: run an agent on every episode of a split, in parallel, resumably.
 
-Episodes go out in chunks of ``chunk_size`` to an executor (a local process pool, or Ray); each worker keeps
-one simulator and one agent link (the agent in its own child process by default) for all its chunks. A
-finished chunk is written atomically to ``parts/``; a rerun of the same command skips finished chunks, so an
-interrupted evaluation loses at most the chunks in flight. At the end the parts are merged in scene order
+Episodes go out in chunks (up to 10 episodes, at least 4 chunks per worker) to an executor (a local process
+pool, or Ray); each worker keeps one simulator and one agent link (the agent in its own child process by
+default) for all its chunks. A finished chunk is written atomically to ``parts/``; a rerun of the same
+command skips every episode with a result there, so an interrupted evaluation loses at most the chunks in
+flight. At the end the parts are merged in scene order
 into ``results.parquet`` (one :class:`EpisodeResult` per episode) and ``actions.parquet`` (the agent's
 action log, for replay by ``shopvrb2 verify``), and ``summary.json`` and ``report.html`` are written.
 Results depend only on the dataset, the agent and the evaluation seed: not on workers, chunks or executor.
@@ -12,6 +13,7 @@ Results depend only on the dataset, the agent and the evaluation seed: not on wo
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -22,7 +24,7 @@ import numpy as np
 import pyarrow.compute as pc
 
 from shopvrb2 import __version__
-from shopvrb2.errors import InvalidInputError, OutputDirError
+from shopvrb2.errors import DatasetFileError, InvalidInputError, OutputDirError
 from shopvrb2.evaluator.disturb import disturbance_for
 from shopvrb2.evaluator.loading import load_agent_factory, resolve_spec
 from shopvrb2.evaluator.runner import Budgets, FrameEncoder, InProcessAgent, run_episode
@@ -31,11 +33,11 @@ from shopvrb2.io.layout import atomic_write_text
 from shopvrb2.io.manifest import read_manifest
 from shopvrb2.io.shards import read_shard, read_table, sha256_file, write_shard
 from shopvrb2.parallel import make_executor
-from shopvrb2.records import TRACKS, ActionLogEntry, EncodedImage, EpisodeResult, Scene, SubmissionMetadata
+from shopvrb2.records import TRACKS, ActionLogEntry, EpisodeResult, Scene, SubmissionMetadata
 
 ISOLATIONS = ("process", "inline")
+MAX_CHUNK = 10
 REMOTE_PREFIXES = ("tcp://", "ipc://")
-_NO_IMAGE = EncodedImage(bytes=b"", path="")
 
 
 @dataclass(frozen=True)
@@ -53,7 +55,7 @@ class EvaluationConfig:
     isolation: str = "process"
     call_timeout: float = 10.0
     episodes: int | None = None  # the first N episodes of the split (None: all)
-    chunk_size: int = 10
+    chunk_size: int | None = None  # episodes per work item (None: up to 10, at least 4 items per worker)
     frame_size: tuple[int, int] = (320, 240)  # vision track and --record
     record: bool = False
     agent_version: str = ""
@@ -63,15 +65,12 @@ class EvaluationConfig:
 @dataclass(frozen=True)
 class ChunkTask:
     config: EvaluationConfig
-    start: int
     scenes: list[Scene]
     oracle: dict[str, tuple[int, int]]
-    out: str
 
 
 @dataclass
 class ChunkOutput:
-    start: int
     results: list[EpisodeResult]
     logs: list[ActionLogEntry]
     videos: dict[str, bytes] = field(default_factory=dict)
@@ -114,7 +113,7 @@ def _validate(config: EvaluationConfig) -> None:
         raise InvalidInputError(f"unknown track {config.track!r}; expected one of {', '.join(TRACKS)}")
     if config.isolation not in ISOLATIONS:
         raise InvalidInputError(f"unknown isolation {config.isolation!r}; expected one of {', '.join(ISOLATIONS)}")
-    if config.max_primitives < 1 or config.call_timeout <= 0 or config.chunk_size < 1:
+    if config.max_primitives < 1 or config.call_timeout <= 0 or (config.chunk_size or 1) < 1:
         raise InvalidInputError("max_primitives and chunk_size must be >= 1 and call_timeout > 0")
     if not config.agent.startswith(REMOTE_PREFIXES):
         load_agent_factory(config.agent)  # a bad agent fails here, in one line, before any work
@@ -152,9 +151,16 @@ def _part_paths(out: Path, start: int) -> tuple[Path, Path]:
     return out / "parts" / f"results-{start:06d}.parquet", out / "parts" / f"actions-{start:06d}.parquet"
 
 
-def without_images(scene: Scene) -> Scene:
-    """The scene without its rendered images (workers need the state and the task, not the pictures)."""
-    return scene.model_copy(update={"image": _NO_IMAGE, "depth": _NO_IMAGE})
+def _finished(out: Path) -> set[str]:
+    """Scene ids with a result on disk. A results part is written after its actions part, so it marks both;
+    a torn or foreign part is ignored (its episodes run again and the part is rewritten)."""
+    done = set()
+    for path in sorted((out / "parts").glob("results-*.parquet")):
+        try:
+            done.update(read_table(path, columns=["scene_id"]).column("scene_id").to_pylist())
+        except DatasetFileError:
+            continue
+    return done
 
 
 def evaluate(config: EvaluationConfig, out: Path, *, workers: int = 1, executor: str = "local",
@@ -164,7 +170,7 @@ def evaluate(config: EvaluationConfig, out: Path, *, workers: int = 1, executor:
     t0 = time.perf_counter()
     _validate(config)
     root = Path(config.root)
-    scenes = load_episodes(root, config.split)[: config.episodes]
+    scenes = load_episodes(root, config.split, images=False)[: config.episodes]
     if not scenes:
         raise InvalidInputError(f"split {config.split!r} of {root} has no episodes")
     if any(not s.instruction for s in scenes):
@@ -173,13 +179,14 @@ def evaluate(config: EvaluationConfig, out: Path, *, workers: int = 1, executor:
     _claim_output(out, metadata)
     config = replace(config, root=str(root.resolve()), agent=resolve_spec(config.agent))
     costs = oracle_costs(root, config.split)
-    starts = range(0, len(scenes), config.chunk_size)
-    todo = [s for s in starts if not all(p.exists() for p in _part_paths(out, s))]
+    done = _finished(out)
+    todo = [x for x in scenes if x.scene_id not in done]
     if on_start:
-        on_start(len(scenes), sum(min(config.chunk_size, len(scenes) - s) for s in starts if s not in todo))
-    tasks = [ChunkTask(config, s, [without_images(x) for x in scenes[s : s + config.chunk_size]],
-                       {x.scene_id: costs[x.scene_id] for x in scenes[s : s + config.chunk_size] if x.scene_id in costs},
-                       str(out)) for s in todo]
+        on_start(len(scenes), len(scenes) - len(todo))
+    size = config.chunk_size or max(1, min(MAX_CHUNK, math.ceil(len(todo) / (4 * max(1, workers)))))
+    tasks = [ChunkTask(config, todo[k : k + size],
+                       {x.scene_id: costs[x.scene_id] for x in todo[k : k + size] if x.scene_id in costs})
+             for k in range(0, len(todo), size)]
     made = 0
     with make_executor(executor, workers, address=address) as pool:
         for output in pool.map_unordered(run_chunk, tasks):
@@ -187,7 +194,7 @@ def evaluate(config: EvaluationConfig, out: Path, *, workers: int = 1, executor:
             made += len(output.results)
             if on_chunk:
                 on_chunk(output)
-    results = _merge(out, list(starts))
+    results = _merge(out, [x.scene_id for x in scenes])
     return EvaluationRun(out, results, metadata, made, len(scenes) - made, time.perf_counter() - t0)
 
 
@@ -195,18 +202,26 @@ def _write_chunk(out: Path, output: ChunkOutput) -> None:
     for scene_id, gif in output.videos.items():
         (out / "videos").mkdir(exist_ok=True)
         (out / "videos" / f"{scene_id}.gif").write_bytes(gif)
-    results_path, actions_path = _part_paths(out, output.start)
+    results_path, actions_path = _part_paths(out, output.results[0].index)
     results_path.parent.mkdir(exist_ok=True)
     write_shard(actions_path, output.logs, ActionLogEntry)
     write_shard(results_path, output.results, EpisodeResult)  # last: its presence marks the chunk done
 
 
-def _merge(out: Path, starts: list[int]) -> list[EpisodeResult]:
-    results = [r for s in starts for r in read_shard(_part_paths(out, s)[0], EpisodeResult)]
-    logs = [e for s in starts for e in read_shard(_part_paths(out, s)[1], ActionLogEntry)]
-    write_shard(out / "results.parquet", results, EpisodeResult)
-    write_shard(out / "actions.parquet", logs, ActionLogEntry)
-    return results
+def _merge(out: Path, order: list[str]) -> list[EpisodeResult]:
+    """The parts merged in scene order into ``results.parquet`` and ``actions.parquet``."""
+    results: dict[str, EpisodeResult] = {}
+    logs: dict[str, list[ActionLogEntry]] = {}
+    for path in sorted((out / "parts").glob("results-*.parquet")):
+        chunk = read_shard(path, EpisodeResult)
+        entries = read_shard(path.with_name(path.name.replace("results-", "actions-")), ActionLogEntry)
+        for r in chunk:
+            results.setdefault(r.scene_id, r)
+            logs.setdefault(r.scene_id, [e for e in entries if e.scene_id == r.scene_id])
+    ordered = [results[i] for i in order]
+    write_shard(out / "results.parquet", ordered, EpisodeResult)
+    write_shard(out / "actions.parquet", [e for i in order for e in logs[i]], ActionLogEntry)
+    return ordered
 
 
 def write_reports(run: EvaluationRun, workers: int, executor: str):
@@ -258,7 +273,7 @@ def run_chunk(task: ChunkTask) -> ChunkOutput:
     agent = _agent_link(config.agent, config.isolation, config.call_timeout)
     frames = _frames(dataset, config.frame_size) if config.track == "vision" or config.record else None
     budgets = Budgets(max_primitives=config.max_primitives)
-    output = ChunkOutput(task.start, [], [])
+    output = ChunkOutput([], [])
     for scene in task.scenes:
         seed = episode_seed(config.seed, scene.index)
         disturbance = disturbance_for(scene.index, seed) if config.disturb else None

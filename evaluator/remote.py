@@ -43,8 +43,9 @@ def _encode_reply(out: Any) -> Any:
         return f"not JSON-serialisable: {type(out).__name__} {repr(out)[:120]}"
 
 
-def serve(spec: str, endpoint: str) -> None:
-    """Host the agent ``spec`` on ``endpoint`` (e.g. ``tcp://*:5555``) until a ``stop`` message arrives."""
+def serve(spec: str, endpoint: str, parent_pid: int | None = None) -> None:
+    """Host the agent ``spec`` on ``endpoint`` (e.g. ``tcp://*:5555``) until a ``stop`` message arrives (or,
+    with ``parent_pid``, until that process is gone: a child agent never outlives its evaluator)."""
     factory = load_agent_factory(spec)
     context = zmq.Context()
     socket = context.socket(zmq.ROUTER)
@@ -53,6 +54,10 @@ def serve(spec: str, endpoint: str) -> None:
     agents: dict[bytes, object] = {}
     try:
         while True:
+            if not socket.poll(1000):
+                if parent_pid is not None and os.getppid() != parent_pid:
+                    return
+                continue
             identity, header, *blobs = socket.recv_multipart()
             message = json.loads(header)
             reply: dict[str, Any] = {"id": message.get("id"), "ok": True}
@@ -142,7 +147,8 @@ class AgentProcess:
 
     def _start(self) -> RemoteAgent:
         endpoint = f"ipc://{os.path.join(self._socket_dir, uuid.uuid4().hex[:8])}.sock"
-        process = multiprocessing.get_context("spawn").Process(target=serve, args=(self.spec, endpoint), daemon=True)
+        process = multiprocessing.get_context("spawn").Process(target=serve, args=(self.spec, endpoint, os.getpid()),
+                                                               daemon=True)
         process.start()
         return RemoteAgent(endpoint, self.call_timeout, process)
 

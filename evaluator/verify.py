@@ -20,7 +20,7 @@ from shopvrb2 import __version__
 from shopvrb2.errors import InvalidInputError
 from shopvrb2.evaluator.codes import ExitCode
 from shopvrb2.evaluator.disturb import disturbance_for
-from shopvrb2.evaluator.evaluate import episode_seed, without_images, worker_simulation
+from shopvrb2.evaluator.evaluate import episode_seed, worker_simulation
 from shopvrb2.evaluator.runner import AgentFailure, Budgets, run_episode
 from shopvrb2.evaluator.submission import VERIFICATION, read_actions, read_submission
 from shopvrb2.io.dataset import load_episodes
@@ -132,7 +132,7 @@ def verify(submission_dir: Path, root: Path, *, workers: int = 1, executor: str 
     actions: dict[str, list[ActionLogEntry]] = defaultdict(list)
     for entry in read_actions(submission.folder):
         actions[entry.scene_id].append(entry)
-    scenes = {s.scene_id: without_images(s) for s in load_episodes(root, meta.split)}
+    scenes = {s.scene_id: s for s in load_episodes(root, meta.split, images=False)}
     report = Verification(len(submission.results), submission.results_sha256,
                           _static_checks(meta, submission.results, scenes, actions))
     bad = {r.scene_id for r in report.rejected}

@@ -57,10 +57,17 @@ def load_ground_truth(root: Path | str, split: str = "test") -> dict[str, Ground
     return {gt.scene_id: gt for path in paths for gt in read_shard(path, GroundTruth)}
 
 
-def load_episodes(root: Path | str, split: str = "test") -> list[Scene]:
+def load_episodes(root: Path | str, split: str = "test", images: bool = True) -> list[Scene]:
     """The scenes of ``split`` with their task ground truth filled in from ``private/`` where it was withheld
-    (for the evaluator and privileged agents; never hand these to an agent under test)."""
-    scenes = load(root, split)
+    (for the evaluator and privileged agents; never hand these to an agent under test). ``images=False``
+    leaves the rendered RGB and depth out (empty), which the simulator does not need."""
+    if images:
+        scenes = load(root, split)
+    else:
+        columns = [f for f in Scene.model_fields if f not in ("image", "depth")]
+        empty = {"bytes": b"", "path": ""}
+        scenes = [Scene.model_validate({**row, "image": empty, "depth": empty})
+                  for path in shard_paths(root, split) for row in read_table(path, columns=columns).to_pylist()]
     if not any(s.ground_truth_withheld for s in scenes):
         return scenes
     truth = load_ground_truth(root, split)

@@ -57,7 +57,7 @@ def test_an_interrupted_evaluation_resumes_to_the_same_bytes(small_dataset, rand
     out = tmp_path / "resumed"
     evaluate(_config(small_dataset), out, workers=0)
     (out / "parts" / "results-000002.parquet").unlink()  # as if killed while the second chunk ran
-    again = evaluate(_config(small_dataset), out, workers=0)
+    again = evaluate(_config(small_dataset, chunk_size=1), out, workers=0)  # other chunks: the same results
     assert (again.made, again.skipped) == (2, 2)
     assert (out / "results.parquet").read_bytes() == (random_run.out / "results.parquet").read_bytes()
     assert (out / "actions.parquet").read_bytes() == (random_run.out / "actions.parquet").read_bytes()

@@ -10,12 +10,13 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
+from factories import submission_metadata
 
 from shopvrb2.errors import InvalidInputError
 from shopvrb2.evaluator.codes import CATEGORIES, ExitCode
 from shopvrb2.evaluator.leaderboard import load_entry, rank_entries, render_leaderboard
 from shopvrb2.io.shards import write_shard
-from shopvrb2.records import EpisodeResult, SubmissionMetadata
+from shopvrb2.records import EpisodeResult
 
 FAMILIES = ("measure_weight_single", "stack", "stack_order")
 
@@ -55,19 +56,8 @@ def _submission(
     folder: Path, agent: str, results: list[EpisodeResult], verify: bool, version: str = "1.0"
 ) -> Path:
     folder.mkdir(parents=True)
-    metadata = SubmissionMetadata(
-        agent=agent,
-        agent_version=version,
-        track="state",
-        commit=f"{agent}0123456789abcdef",
-        shopvrb2_version="0.1.0",
-        dataset="SHOP-VRB2",
-        dataset_fingerprint="f" * 64,
-        split="test",
-        seed=0,
-        max_primitives=50,
-        episodes=len(results),
-    )
+    metadata = submission_metadata(agent=agent, agent_version=version, commit=f"{agent}0123456789abcdef",
+                                   episodes=len(results))
     (folder / "metadata.json").write_text(metadata.model_dump_json(indent=2))
     sha = write_shard(folder / "results.parquet", results, EpisodeResult)
     if verify:

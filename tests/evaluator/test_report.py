@@ -10,21 +10,6 @@ from rich.console import Console
 from shopvrb2.evaluator.codes import ExitCode
 from shopvrb2.evaluator.metrics import summarize
 from shopvrb2.evaluator.report import print_tables, write_html_report
-from shopvrb2.records import SubmissionMetadata
-
-METADATA = SubmissionMetadata(
-    agent="oracle",
-    agent_version="1.2",
-    track="state",
-    commit="abc123def4567890",
-    shopvrb2_version="0.1.0",
-    dataset="SHOP-VRB2",
-    dataset_fingerprint="f" * 64,
-    split="test",
-    seed=0,
-    max_primitives=50,
-    episodes=7,
-)
 
 
 @pytest.fixture
@@ -99,10 +84,10 @@ class _Structure(HTMLParser):
             self.cells[-1] += data
 
 
-def test_html_report(results, tmp_path):
+def test_html_report(metadata, results, tmp_path):
     path = tmp_path / "report" / "report.html"
     summary = summarize(results)
-    assert write_html_report(summary, results, METADATA, path) == path
+    assert write_html_report(summary, results, metadata(agent_version="1.2"), path) == path
     html = path.read_text(encoding="utf-8")
     assert [p.name for p in path.parent.iterdir()] == ["report.html"]  # no temporary file left behind
     parser = _Structure()
@@ -128,5 +113,5 @@ def test_html_report(results, tmp_path):
     assert "Scene inconsistent" in plots[1]
     assert not re.search(r"<(script|link|img)\b|\bsrc=", html)  # self-contained
     # deterministic: the same inputs give the same bytes
-    write_html_report(summary, results, METADATA, tmp_path / "again.html")
+    write_html_report(summary, results, metadata(agent_version="1.2"), tmp_path / "again.html")
     assert (tmp_path / "again.html").read_bytes() == path.read_bytes()

@@ -14,9 +14,11 @@ objects:
   - {key: 006_mustard_bottle, name: mustard bottle, shape: irregularly shaped, weight_g: 603, flags: [pickupable],
      geometry: {fn: box, length: 0.085, width: 0.05, height: 0.175, lid_height: 0.03, lid: {colour: yellow, material: plastic}},
      material: plastic, colour: yellow, sizes: [medium-sized]}
-  - {key: 007_tuna_fish_can, name: tuna can, shape: cylindrical, weight_g: 171, flags: [stackable, pickupable],
+  # tuna can (85 mm across) and pudding box (110 x 89 mm, lying flat) are wider than the Panda hand opens
+  # (80 mm), so no top-down grasp holds them: neither pickupable nor stackable (they stay as distractors)
+  - {key: 007_tuna_fish_can, name: tuna can, shape: cylindrical, weight_g: 171, flags: [],
      geometry: {fn: cylinder, diameter: 0.085, height: 0.033}, material: metal, colour: metallic, sizes: [small]}
-  - {key: 008_pudding_box, name: pudding box, shape: cuboid, weight_g: 187, flags: [stackable, pickupable],
+  - {key: 008_pudding_box, name: pudding box, shape: cuboid, weight_g: 187, flags: [],
      geometry: {fn: box, length: 0.11, width: 0.089, height: 0.035}, material: cardboard, colour: brown, sizes: [small]}
   - {key: 024_bowl, name: bowl, shape: hemisphere, weight_g: 147, flags: [stackable, stack_base, pickupable],
      geometry: {fn: vessel, thickness: 0.004, profile: [[0.04, 0], [0.06, 0.012], [0.074, 0.032], [0.0795, 0.053]]},
