@@ -16,6 +16,7 @@ PAD_HALF_WIDTH = 0.008  # ... and across it
 RIM_PAD_GAP = 0.012  # for a rim grasp each pad starts this far from the wall's face
 HOME_YAW = math.pi / 2  # closing-axis heading of the home pose, relative to the arm's azimuth (see reference_yaw)
 CANDIDATES = 24  # headings tried for round bodies and rims
+AVOID_ANGLE = math.radians(40)  # a new grasp keeps its heading this far from one that collided before
 #: The Panda hand's body around the grip site (m): half-length along the closing axis, half-width across it,
 #: and how far above the grip site its bottom is (measured from robosuite's collision mesh).
 HAND_HALF_LENGTH, HAND_HALF_WIDTH, HAND_BOTTOM = 0.104, 0.032, 0.031
@@ -83,12 +84,14 @@ def _forearm_line(point: np.ndarray) -> list[np.ndarray]:
 
 def plan_grasp(grasp: GraspGeometry, position: np.ndarray, yaw: float,
                obstacles: list[tuple[np.ndarray, np.ndarray, float]], table_bounds: tuple[np.ndarray, np.ndarray],
-               full_opening: float = 0.08, reach: tuple[float, float] = (0.0, math.inf)) -> GraspPose:
+               full_opening: float = 0.08, reach: tuple[float, float] = (0.0, math.inf),
+               avoid: tuple[float, ...] = ()) -> GraspPose:
     """The candidate grasp that keeps the most clearance between the finger pads and ``obstacles`` (xy
     AABBs and top heights of the other objects) and the table edge, and between the hand and every
     obstacle taller than the hand's bottom, and between the forearm and every obstacle taller than it
-    hangs; grasp points within ``reach`` (horizontal distance from the base) come first; ties go to the
-    heading that turns the wrist least."""
+    hangs; grasp points within ``reach`` (horizontal distance from the base) come first, and before them
+    headings more than ``AVOID_ANGLE`` from every heading in ``avoid`` (grasps that collided before); ties
+    go to the heading that turns the wrist least."""
     best, best_key = None, None
     grip_z = position[2] + grasp.grip_z
     for point, heading, opening in _candidates(grasp, position, yaw, full_opening):
@@ -110,7 +113,8 @@ def plan_grasp(grasp: GraspGeometry, position: np.ndarray, yaw: float,
             lo, hi = table_bounds
             clearance = min(clearance, *(float(np.min(np.concatenate([c - lo, hi - c]))) for c in corners))
         reachable = reach[0] <= float(np.hypot(*point)) <= reach[1]
-        key = (reachable, round(min(clearance, 0.05), 3), -abs(heading - reference))
+        fresh = all(abs(math.remainder(heading - a, math.pi)) > AVOID_ANGLE for a in avoid)
+        key = (fresh, reachable, round(min(clearance, 0.05), 3), -abs(heading - reference))
         if best_key is None or key > best_key:
             best_key = key
             best = GraspPose(np.array([point[0], point[1], grip_z]), heading, opening, grasp.kind,

@@ -38,6 +38,7 @@ PLACE_REACH = 0.76  # m: the farthest a put-down spot is from the base (low pose
 EMPTY_ZONE_HEIGHT = 0.20
 MIN_SPOT_CLEARANCE = 0.008
 FLAT_SUPPORT_HEIGHT = 0.035  # m: lower stack bases count as table surface for a free spot
+FLAT_SUPPORT_MARGIN = 0.015  # m: a footprint put on a flat support stays this far inside its outline (rims)
 WEIGH_SECONDS = 0.4  # the scale averages the wrist force this long
 PRESS_DEPTH = 0.003  # m the set-point goes below the landing point of a lowered object  # m between a placed footprint and its neighbours
 BUDGET = {"move": 500, "approach": 300, "lift": 120, "lower": 200}
@@ -128,6 +129,26 @@ def _flat_support(sim: Simulation, i: int) -> bool:
     return sim.scene.objects[i].stack_base and sim.aabb(i)[1][2] < FLAT_SUPPORT_HEIGHT
 
 
+class _Flat:
+    """A flat support's own outline (a rotated rectangle; a circle for a round one such as a plate), and its
+    world box."""
+
+    def __init__(self, sim: Simulation, i: int) -> None:
+        self.center, yaw = sim.pose(i)[0][:2], sim.yaw(i)
+        self.rotation = np.array([[math.cos(yaw), math.sin(yaw)], [-math.sin(yaw), math.cos(yaw)]])  # world → own
+        extent = np.asarray(sim.scene.objects[i].bbox[:2])
+        self.round = bool(abs(extent[0] - extent[1]) < 1e-6)
+        self.half = extent / 2 - FLAT_SUPPORT_MARGIN
+        self.lo, self.hi = (b[:2] for b in sim.aabb(i))
+
+    def holds(self, lo: np.ndarray, hi: np.ndarray) -> bool:
+        """Whether the footprint box ``lo``..``hi`` lies wholly on the support, clear of its rim."""
+        corners = np.array([[x, y] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])]) - self.center
+        if self.round:
+            return bool(np.all(np.linalg.norm(corners, axis=1) <= self.half[0]))
+        return bool(np.all(np.abs(corners @ self.rotation.T) <= self.half))
+
+
 def free_spot(sim: Simulation, side: str, held: int, offset: np.ndarray) -> np.ndarray | None:
     """Where on a table part the held object's footprint (its xy box, centred on its origin) is farthest
     from every other object's, with the hand clear of the objects taller than it reaches down, by a grid
@@ -138,7 +159,7 @@ def free_spot(sim: Simulation, side: str, held: int, offset: np.ndarray) -> np.n
     below, above = lo[:2] - origin, hi[:2] - origin
     hand_bottom = sim.robot.eef_pose()[0][2] - lo[2] + HAND_BOTTOM  # over the table, once put down
     others = [sim.aabb(i) for i in range(sim.count) if i != held and not _flat_support(sim, i)]
-    flats = [tuple(b[:2] for b in sim.aabb(i)) for i in range(sim.count) if i != held and _flat_support(sim, i)]
+    flats = [_Flat(sim, i) for i in range(sim.count) if i != held and _flat_support(sim, i)]
     boxes = [(b_lo[:2], b_hi[:2]) for b_lo, b_hi in others]
     tall = [(b_lo[:2], b_hi[:2]) for b_lo, b_hi in others if b_hi[2] > hand_bottom]
     axis = sim.robot.eef_pose()[1][:2, 0]
@@ -152,10 +173,9 @@ def free_spot(sim: Simulation, side: str, held: int, offset: np.ndarray) -> np.n
             if not _reachable(point - offset) or float(np.hypot(*(point - offset))) > PLACE_REACH:
                 continue
             gap = min((_rect_gap(point + below, point + above, b_lo, b_hi) for b_lo, b_hi in boxes), default=1.0)
-            for f_lo, f_hi in flats:  # on a tray or board: wholly on it, or clear of its edge
-                inside = np.all(point + below >= f_lo + 0.01) and np.all(point + above <= f_hi - 0.01)
-                if not inside:
-                    gap = min(gap, _rect_gap(point + below, point + above, f_lo, f_hi))
+            for flat in flats:  # on a tray or board: wholly on it (its own rectangle), or clear of its box
+                if not flat.holds(point + below, point + above):
+                    gap = min(gap, _rect_gap(point + below, point + above, flat.lo, flat.hi))
             outline = hand_outline(point - offset, axis, across)
             gap = min(gap, *(box_distance(c, b_lo, b_hi) for b_lo, b_hi in tall for c in outline)) if tall else gap
             key = (round(min(gap, 0.06), 3), -float(np.hypot(x - 0.5, y_abs - 0.19)))
@@ -220,7 +240,8 @@ def approach(sim: Simulation, action: Action) -> PrimitiveResult:
         return _fail("ungraspable")
     position, yaw, _, target_hi = sim.planning_pose(i)
     obstacles = [(lo[:2], hi[:2], hi[2]) for lo, hi in (sim.aabb(j) for j in range(sim.count) if j != i)]
-    grasp = plan_grasp(slot.grasp, position, yaw, obstacles, (TABLE_LO, TABLE_HI), reach=REACH)
+    grasp = plan_grasp(slot.grasp, position, yaw, obstacles, (TABLE_LO, TABLE_HI), reach=REACH,
+                       avoid=tuple(sim.collided_headings.get(i, ())))
     if not _reachable(grasp.position[:2]):
         return _fail("unreachable")
     sim.grasps[i] = grasp
@@ -231,7 +252,7 @@ def approach(sim: Simulation, action: Action) -> PrimitiveResult:
     if not _travel(sim, grasp.position[:2], hover, rotation, budget, set(), 0.0):
         return _fail("timeout", budget.used)
     if _touches_anything(sim):
-        return _fail("collision", budget.used)
+        return _collided(sim, i, grasp, budget)
     fast_to = grasp.position + np.array([0.0, 0.0, 0.03])
     if not _go(sim, fast_to, rotation, budget, stop=lambda: _touches_anything(sim), via=True):
         return _fail("timeout", budget.used)
@@ -239,8 +260,14 @@ def approach(sim: Simulation, action: Action) -> PrimitiveResult:
                stop=lambda: _touches_anything(sim, allowed=i)):
         return _fail("timeout", budget.used)
     if _touches_anything(sim, allowed=i):
-        return _fail("collision", budget.used)
+        return _collided(sim, i, grasp, budget)
     return _ok(budget.used)
+
+
+def _collided(sim: Simulation, i: int, grasp, budget: _Budget) -> PrimitiveResult:
+    """A collision on the way to a grasp: remember its heading, so the next approach of ``i`` tries another."""
+    sim.collided_headings.setdefault(i, []).append(grasp.yaw)
+    return _fail("collision", budget.used)
 
 
 def close_gripper(sim: Simulation, action: Action) -> PrimitiveResult:

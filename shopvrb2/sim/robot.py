@@ -224,15 +224,18 @@ class Robot:
                 return steps
         return budget
 
-    def still_reading(self, seconds: float, sample_every: int = 5) -> np.ndarray:
-        """Wrist force samples (N, world frame) taken while holding still for ``seconds``."""
+    def still_reading(self, seconds: float, torque_every: int = 5) -> np.ndarray:
+        """Wrist force samples (N, world frame) at the physics rate (500 Hz, as a real F/T sensor streams),
+        taken while holding still for ``seconds``; torques are recomputed every ``torque_every`` steps, as in
+        the hot loop, so the motion is the same as :meth:`hold`'s."""
         samples = []
         n = max(1, int(round(seconds * CONTROL_HZ)))
         for _ in range(n):
-            for _k in range(0, SUBSTEPS, sample_every):
-                self.data.ctrl[self.controller.actuators] = self.controller.torques(
-                    self.data, self.target_position + self._integral, self.target_rotation)
-                mujoco.mj_step(self.model, self.data, nstep=sample_every)
+            for k in range(SUBSTEPS):
+                if k % torque_every == 0:
+                    self.data.ctrl[self.controller.actuators] = self.controller.torques(
+                        self.data, self.target_position + self._integral, self.target_rotation)
+                mujoco.mj_step(self.model, self.data)
                 samples.append(self.wrist_force())
             self.physics_steps += SUBSTEPS
         return np.asarray(samples)

@@ -65,6 +65,7 @@ class Simulation:
         self._owner = np.full(self.model.ngeom, OTHER, dtype=np.int64)
         self.grasps: dict[int, object] = {}  # object index → the GraspPose of the last approach
         self.estimates: dict[int, PoseEstimate] = {}  # what move/approach plan from instead of the truth
+        self.collided_headings: dict[int, list[float]] = {}  # grasp headings whose approach collided
 
     # -- episode ----------------------------------------------------------------------------------
 
@@ -84,6 +85,7 @@ class Simulation:
         self.measured = {"weight": {}, "stiffness": {}}
         self.grasps = {}
         self.estimates = {}
+        self.collided_headings = {}
         self.rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([seed, 0x5CA1E])))
         self.scale = WristScale(self.scale_noise, self.rng)
         self.robot.hold(START_SETTLE_STEPS)
