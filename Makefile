@@ -21,7 +21,7 @@ demo: setup
 	.venv/bin/shopvrb2 leaderboard $(DEMO)-results/oracle $(DEMO)-results/random --out $(DEMO)-results/site
 
 test: setup
-	.venv/bin/python -m pytest -q
+	.venv/bin/python -m pytest -q -n 2
 
 bench: setup
 	.venv/bin/python bench/scene_throughput.py
