@@ -27,7 +27,8 @@ from shopvrb2 import __version__
 from shopvrb2.errors import DatasetFileError, InvalidInputError, OutputDirError
 from shopvrb2.evaluator.disturb import disturbance_for
 from shopvrb2.evaluator.loading import load_agent_factory, resolve_spec
-from shopvrb2.evaluator.runner import Budgets, FrameEncoder, InProcessAgent, run_episode
+from shopvrb2.evaluator.runner import Budgets, InProcessAgent, run_episode
+from shopvrb2.generators.demonstrations import KeyframeCamera
 from shopvrb2.io.dataset import load_episodes
 from shopvrb2.io.layout import atomic_write_text
 from shopvrb2.io.manifest import read_manifest
@@ -250,8 +251,8 @@ def worker_simulation(dataset: str):
 
 
 @lru_cache(maxsize=2)
-def _frames(dataset: str, size: tuple[int, int]) -> FrameEncoder:
-    return FrameEncoder(worker_simulation(dataset), *size)
+def _frames(dataset: str, size: tuple[int, int]) -> KeyframeCamera:
+    return KeyframeCamera(worker_simulation(dataset), *size)
 
 
 @lru_cache(maxsize=2)
@@ -293,7 +294,7 @@ def run_chunk(task: ChunkTask) -> ChunkOutput:
 class _Recorder:
     """Collects one frame per keyframe and encodes the rollout as an animated GIF (``--record``)."""
 
-    def __init__(self, frames: FrameEncoder) -> None:
+    def __init__(self, frames: KeyframeCamera) -> None:
         self.frames, self.images = frames, []
 
     def __call__(self) -> None:

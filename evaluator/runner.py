@@ -20,7 +20,7 @@ import numpy as np
 from shopvrb2.evaluator.codes import GIVE_UP_CODES, ExitCode
 from shopvrb2.evaluator.disturb import Disturbance
 from shopvrb2.evaluator.protocol import MalformedAction, parse_action
-from shopvrb2.generators.scenes import depth_millimetres, encode_png
+from shopvrb2.generators.demonstrations import KeyframeCamera
 from shopvrb2.records import (
     Action,
     ActionLogEntry,
@@ -85,23 +85,6 @@ class InProcessAgent:
             raise AgentFailure(ExitCode.AGENT_CRASH, f"{type(exc).__name__}: {exc}") from None
 
 
-class FrameEncoder:
-    """RGB (PNG) and depth (16-bit PNG, mm) of the scene camera for the vision track."""
-
-    def __init__(self, sim: Simulation, width: int, height: int) -> None:
-        from shopvrb2.render import SceneRenderer
-
-        self.sim = sim
-        self.renderer = SceneRenderer(sim.world, width, height)
-
-    def frames(self) -> tuple[bytes, bytes]:
-        rgb, depth = self.renderer.rgb_depth(self.sim.data)
-        return encode_png(rgb, 1), encode_png(depth_millimetres(depth), 1)
-
-    def close(self) -> None:
-        self.renderer.close()
-
-
 @dataclass
 class _Episode:
     """The running tally of one episode."""
@@ -125,7 +108,7 @@ def episode_info(scene: Scene, track: str, seed: int, budgets: Budgets, dataset_
 
 
 def observe(sim: Simulation, track: str, step: int, action: AgentAction | None, result: PrimitiveResult | None,
-            frames: FrameEncoder | None) -> Observation:
+            frames: KeyframeCamera | None) -> Observation:
     """The keyframe observation of the track: the scene graph (state) or RGB-D (vision), with proprioception."""
     if track == "state":
         return Observation(step=step, track=track, sim_time=round(sim.sim_time, 4), robot=sim.robot_state(),
@@ -205,7 +188,7 @@ def _finish(scene: Scene, action: AgentAction, sim: Simulation) -> tuple[ExitCod
 
 
 def run_episode(sim: Simulation, scene: Scene, agent: AgentLink, *, track: str, seed: int, budgets: Budgets = Budgets(),
-                disturbance: Disturbance | None = None, frames: FrameEncoder | None = None,
+                disturbance: Disturbance | None = None, frames: KeyframeCamera | None = None,
                 dataset_root: str = "", on_keyframe: Callable[[], None] | None = None,
                 ) -> tuple[EpisodeResult, list[ActionLogEntry]]:
     """Run ``agent`` on ``scene`` (with its ground truth) from the scene's initial state; return the result

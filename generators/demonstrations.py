@@ -55,14 +55,17 @@ class KeyframeCamera:
         self.sim, self.compression = sim, png_compression
         self.renderer = SceneRenderer(sim.world, width, height)
 
+    def frames(self) -> tuple[bytes, bytes]:
+        """RGB and depth (16-bit, millimetres) of the current state as PNG bytes."""
+        rgb, depth = self.renderer.rgb_depth(self.sim.data)
+        return encode_png(rgb, self.compression), encode_png(depth_millimetres(depth), self.compression)
+
     def observe(self, scene_id: str, step: int):
         sim = self.sim
-        rgb, depth = self.renderer.rgb_depth(sim.data)
+        rgb, depth = self.frames()
         instance = self.renderer.instances_of(self.renderer.geom_ids(sim.data))
-        depth_mm = depth_millimetres(depth)
         name = f"{scene_id}_{step:03d}"
-        return (EncodedImage(bytes=encode_png(rgb, self.compression), path=f"{name}.png"),
-                EncodedImage(bytes=encode_png(depth_mm, self.compression), path=f"{name}_depth.png"),
+        return (EncodedImage(bytes=rgb, path=f"{name}.png"), EncodedImage(bytes=depth, path=f"{name}_depth.png"),
                 [encode_rle(instance == slot) for slot in sim.slots])
 
     def close(self) -> None:

@@ -183,9 +183,9 @@ def test_vision_track_plans_from_the_agents_estimate(small_dataset):
 
 
 def _frames(sim):
-    from shopvrb2.evaluator.runner import FrameEncoder
+    from shopvrb2.generators.demonstrations import KeyframeCamera
 
-    return FrameEncoder(sim, 160, 120)
+    return KeyframeCamera(sim, 160, 120)
 
 
 def test_the_oracle_recovers_from_a_dropped_object(small_dataset):
