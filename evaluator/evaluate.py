@@ -300,8 +300,7 @@ class _Recorder:
     def __call__(self) -> None:
         from PIL import Image
 
-        rgb, _ = self.frames.renderer.rgb_depth(self.frames.sim.data)
-        self.images.append(Image.fromarray(rgb))
+        self.images.append(Image.fromarray(self.frames.rgb()))
 
     def gif(self) -> bytes:
         import io

@@ -12,6 +12,8 @@ from __future__ import annotations
 import hashlib
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from shopvrb2.generators import oracle
 from shopvrb2.generators.scenes import depth_millimetres, encode_png, encode_rle
 from shopvrb2.programs import Status, execute
@@ -53,20 +55,24 @@ class KeyframeCamera:
 
     def __init__(self, sim: Simulation, width: int, height: int, png_compression: int = 1) -> None:
         self.sim, self.compression = sim, png_compression
-        self.renderer = SceneRenderer(sim.world, width, height)
+        self.renderer = SceneRenderer(sim.pool, width, height)
+
+    def rgb(self) -> np.ndarray:
+        """The current state's RGB image."""
+        return self.renderer.rgb_depth(self.sim.render_data())[0]
 
     def frames(self) -> tuple[bytes, bytes]:
         """RGB and depth (16-bit, millimetres) of the current state as PNG bytes."""
-        rgb, depth = self.renderer.rgb_depth(self.sim.data)
+        rgb, depth = self.renderer.rgb_depth(self.sim.render_data())
         return encode_png(rgb, self.compression), encode_png(depth_millimetres(depth), self.compression)
 
     def observe(self, scene_id: str, step: int):
         sim = self.sim
         rgb, depth = self.frames()
-        instance = self.renderer.instances_of(self.renderer.geom_ids(sim.data))
+        instance = self.renderer.instances_of(self.renderer.geom_ids(sim.render_data()))
         name = f"{scene_id}_{step:03d}"
         return (EncodedImage(bytes=rgb, path=f"{name}.png"), EncodedImage(bytes=depth, path=f"{name}_depth.png"),
-                [encode_rle(instance == slot) for slot in sim.slots])
+                [encode_rle(instance == slot) for slot in sim.render_slots])
 
     def close(self) -> None:
         self.renderer.close()

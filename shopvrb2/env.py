@@ -59,7 +59,7 @@ class ShopVrb2Env(gym.Env):
         if self._renderer is None:
             from shopvrb2.render import SceneRenderer
 
-            self._renderer = SceneRenderer(self.sim.world, self.width, self.height)
+            self._renderer = SceneRenderer(self.sim.pool, self.width, self.height)
         return self._renderer
 
     def _observation(self) -> dict:
@@ -76,7 +76,7 @@ class ShopVrb2Env(gym.Env):
         return obs
 
     def render_rgbd(self) -> tuple[np.ndarray, np.ndarray]:
-        return self._get_renderer().rgb_depth(self.sim.data)
+        return self._get_renderer().rgb_depth(self.sim.render_data())
 
     def render(self) -> np.ndarray:
         return self.render_rgbd()[0]

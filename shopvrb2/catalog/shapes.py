@@ -96,6 +96,12 @@ ShapeFunction = Callable[..., ShapeModel]
 _SHAPES: dict[str, ShapeFunction] = {}
 WALL_SEGMENTS = 12
 MIN_FLOOR = 0.006  # collision floors are at least this thick: thinner ones let a dropped object tunnel through
+#: A vessel stands on a thin square foot inscribed in its base disc; the disc and the wall segments start
+#: this far above the foot's bottom. On a flat surface it then rests on one box–box contact patch (up to 4
+#: contacts) instead of one contact per bottom wall segment, which was about half of every physics step's
+#: collision and solver time (docs/performance.md); a tilt of about 1° brings the disc and wall down too.
+WALL_CLEARANCE = 0.001
+FOOT_HEIGHT = 0.003
 
 
 def shape(name: str) -> Callable[[ShapeFunction], ShapeFunction]:
@@ -151,6 +157,13 @@ def _cylinder(radius, height, z0) -> CollisionPart:
     return CollisionPart("cylinder", (0.0, 0.0, float(z0 + height / 2)), size=(float(radius), float(height / 2)))
 
 
+def _standing_disc(radius: float, height: float, z0: float) -> list[CollisionPart]:
+    """A base disc of ``height`` at ``z0`` that stands on a square foot: see ``WALL_CLEARANCE``."""
+    half = 0.95 * radius / math.sqrt(2.0)
+    return [_box((2 * half, 2 * half, FOOT_HEIGHT), (0.0, 0.0, z0 + FOOT_HEIGHT / 2)),
+            _cylinder(radius, height, z0 + WALL_CLEARANCE)]
+
+
 def _z_rotation(angle: float) -> tuple[float, float, float, float]:
     return (math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2))
 
@@ -181,12 +194,13 @@ def _revolved_wall(outer: np.ndarray, thickness: float, z0: float, key: str):
     visual = trimesh.creation.revolve(polygon, sections=48)
     half = math.pi / WALL_SEGMENTS
     stretch = 1.0 / math.cos(half)  # chords of the segments must cover the circle
-    parts = [_cylinder(outer[0, 0], max(floor_z, MIN_FLOOR), z0)]
+    floor = max(floor_z, MIN_FLOOR)
+    parts = _standing_disc(outer[0, 0], floor, z0) if z0 == 0.0 else [_cylinder(outer[0, 0], floor, z0 + WALL_CLEARANCE)]
     for band in range(len(outer) - 1):
         pts = []
         for (r, z) in (outer[band], outer[band + 1], inner[band], inner[band + 1]):
             for a in (-half, half):
-                pts.append((r * stretch * math.cos(a), r * stretch * math.sin(a), z + z0))
+                pts.append((r * stretch * math.cos(a), r * stretch * math.sin(a), z + z0 + WALL_CLEARANCE))
         vertices = np.asarray(pts)
         for k in range(WALL_SEGMENTS):
             parts.append(CollisionPart("mesh", (0.0, 0.0, 0.0), _z_rotation(2 * half * k), mesh_key=f"{key}_band{band}", vertices=vertices))
@@ -220,7 +234,7 @@ def vessel(*, scale: float, profile: Sequence[Sequence[float]], thickness: float
         foot_r, foot_h = stem["foot_radius"] * scale, stem["foot_height"] * scale
         stem_r, stem_h = stem["stem_radius"] * scale, stem["stem_height"] * scale
         visual += [_mesh_part(_cylinder_mesh(foot_r, foot_h, 0.0)), _mesh_part(_cylinder_mesh(stem_r, stem_h, foot_h, 16))]
-        collision += [_cylinder(foot_r, foot_h, 0.0), _cylinder(stem_r, stem_h, foot_h)]
+        collision += [*_standing_disc(foot_r, foot_h, 0.0), _cylinder(stem_r, stem_h, foot_h)]
         z0 = foot_h + stem_h
     wall, parts = _revolved_wall(outer, t, z0, key="wall")
     visual.append(_mesh_part(wall))

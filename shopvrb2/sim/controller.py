@@ -23,8 +23,8 @@ CONTROL_HZ = 20
 class OSCGains:
     """Task-space stiffness (N/m, N·m/rad), damping ratio, and null-space posture stiffness."""
 
-    kp_position: float = 150.0
-    kp_orientation: float = 150.0
+    kp_position: float = 300.0
+    kp_orientation: float = 300.0
     damping_ratio: float = 1.0
     kp_null: float = 10.0
 
@@ -54,8 +54,13 @@ class OperationalSpaceController:
         """(position, 3×3 rotation) of the controlled site."""
         return data.site_xpos[self.site].copy(), data.site_xmat[self.site].reshape(3, 3).copy()
 
-    def torques(self, data: mujoco.MjData, target_position: np.ndarray, target_rotation: np.ndarray) -> np.ndarray:
+    def torques(self, data: mujoco.MjData, target_position: np.ndarray, target_rotation: np.ndarray,
+                target_velocity: np.ndarray | None = None, target_acceleration: np.ndarray | None = None) -> np.ndarray:
         """Arm torques for the current state (needs ``mj_forward``/``mj_step`` quantities of ``data``).
+
+        ``target_velocity`` and ``target_acceleration`` (linear, angular; world frame) are the set-point's own
+        motion: damping acts on the velocity error and the acceleration is fed forward, so a moving set-point
+        is tracked without the lag of a pure PD towards it.
 
         Uses MuJoCo's own sparse factorisation of the mass matrix (``mj_solveM``, ``mj_mulM``) and a 6×6
         Cholesky solve in C: no dense inverse, no BLAS threads in the hot loop.
@@ -73,7 +78,12 @@ class OperationalSpaceController:
         lambda_inv[np.diag_indices(6)] += 1e-6
         mujoco.mju_cholFactor(lambda_inv, 0.0)
         qvel = data.qvel[self.dofs]
-        force = self._kp * error - self._kd * (jac[:, self.dofs] @ qvel)
+        velocity_error = jac[:, self.dofs] @ qvel
+        if target_velocity is not None:
+            velocity_error -= target_velocity
+        force = self._kp * error - self._kd * velocity_error
+        if target_acceleration is not None:
+            force += target_acceleration
         mujoco.mju_cholSolve(self._wrench, lambda_inv, force)  # Λ (kp e − kd ẋ)
         # posture task, projected into the null space: τ0 − Jᵀ Λ J M⁻¹ τ0 with τ0 = M (kp (q* − q) − kd q̇)
         self._full[:] = 0.0
@@ -85,15 +95,25 @@ class OperationalSpaceController:
         tau = jac_arm_t @ (self._wrench - self._null_wrench) + self._tau0[self.dofs] + data.qfrc_bias[self.dofs]
         return np.clip(tau, self.low, self.high)
 
-    def step(self, data: mujoco.MjData, target_position, target_rotation, *, control_steps: int = 1,
+    def step(self, data: mujoco.MjData, target_position, target_rotation, *, start_position=None,
+             target_velocity=None, target_acceleration=None, control_steps: int = 1,
              recompute_every: int = 5) -> None:
         """Run ``control_steps`` steps of ``CONTROL_HZ`` towards the target, recomputing the torques every
         ``recompute_every`` physics steps and holding them in between (5 → a 100 Hz torque loop, which keeps
-        the loop above 0.7 of raw ``mj_step`` throughput; bench/control_loop.py)."""
+        the loop above 0.7 of raw ``mj_step`` throughput; bench/control_loop.py).
+
+        With a ``start_position`` (where a moving set-point was when the control step began), the position
+        is interpolated from it to ``target_position`` over the control step, so the set-point moves
+        smoothly instead of jumping once per control step."""
         substeps = PHYSICS_HZ // CONTROL_HZ
         target_position = np.asarray(target_position, dtype=np.float64)
         target_rotation = np.asarray(target_rotation, dtype=np.float64)
         for _ in range(control_steps):
             for k in range(0, substeps, recompute_every):
-                data.ctrl[self.actuators] = self.torques(data, target_position, target_rotation)
+                position = target_position
+                if start_position is not None:
+                    fraction = min(1.0, (k + recompute_every / 2) / substeps)
+                    position = start_position + fraction * (target_position - start_position)
+                data.ctrl[self.actuators] = self.torques(data, position, target_rotation, target_velocity,
+                                                         target_acceleration)
                 mujoco.mj_step(self.model, data, nstep=min(recompute_every, substeps - k))

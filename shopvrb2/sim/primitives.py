@@ -29,7 +29,8 @@ CARRY_CLEARANCE = 0.04  # m between a carried object's bottom and the top of wha
 TRAVEL_MARGIN = 0.05  # m above the tallest obstacle while travelling
 LIFT_HEIGHT = 0.12  # m
 RETREAT = 0.04  # m the hand backs off upwards after letting an object go
-CARRY_SPEED = 0.25  # m/s while carrying: a rim grasp holds a bowl by its edge
+RELEASE_GAP = 0.03  # m a side grasp opens by to let go
+CARRY_SPEED = 0.35  # m/s while carrying: a rim grasp holds a bowl by its edge
 MAX_HEIGHT = 0.55  # m: the highest the grip site is sent
 REACH = (0.27, 0.80)  # m: horizontal distance from the robot base the hand can work at, pointing down
 ZONES = {"left": -1.0, "right": 1.0}  # sign of y
@@ -254,7 +255,8 @@ def approach(sim: Simulation, action: Action) -> PrimitiveResult:
     if _touches_anything(sim):
         return _collided(sim, i, grasp, budget)
     fast_to = grasp.position + np.array([0.0, 0.0, 0.03])
-    if not _go(sim, fast_to, rotation, budget, stop=lambda: _touches_anything(sim), via=True):
+    if not _go(sim, fast_to, rotation, budget, stop=lambda: _touches_anything(sim), via=True,
+               end_speed=sim.robot.limits.slow_speed):
         return _fail("timeout", budget.used)
     if not _go(sim, grasp.position, rotation, budget, speed=sim.robot.limits.slow_speed,
                stop=lambda: _touches_anything(sim, allowed=i)):
@@ -281,10 +283,14 @@ def close_gripper(sim: Simulation, action: Action) -> PrimitiveResult:
 
 def open_gripper(sim: Simulation, action: Action) -> PrimitiveResult:
     """Open the fingers, wait for a released object to come to rest and back off upwards. A rim grasp opens
-    only to its pre-shape width: opened fully, the finger inside a narrow vessel would push its far wall."""
+    only to its pre-shape width: opened fully, the finger inside a narrow vessel would push its far wall; a
+    side grasp opens by ``RELEASE_GAP``, which clears the object sooner than opening fully."""
     held = sim.held_object()
     grasp = sim.grasps.get(held) if held is not None else None
-    steps = sim.robot.actuate_gripper(False, opening=grasp.opening if grasp is not None and grasp.kind == "rim" else None)
+    opening = None  # fully
+    if grasp is not None:
+        opening = grasp.opening if grasp.kind == "rim" else min(grasp.opening, sim.robot.opening() + RELEASE_GAP)
+    steps = sim.robot.actuate_gripper(False, opening=opening)
     if held is not None:
         for _ in range(CONTROL_HZ):
             sim.robot.hold(1)
@@ -305,7 +311,8 @@ def lift(sim: Simulation, action: Action) -> PrimitiveResult:
         return _fail("nothing_held")
     eef = sim.robot.eef_pose()[0]
     budget = _Budget(BUDGET["lift"])
-    ok = _go(sim, (eef[0], eef[1], min(MAX_HEIGHT, eef[2] + LIFT_HEIGHT)), None, budget)
+    # ends as soon as the hand is near the top (a via point): the next primitive waits for what it needs
+    ok = _go(sim, (eef[0], eef[1], min(MAX_HEIGHT, eef[2] + LIFT_HEIGHT)), None, budget, via=True, end_speed=0.0)
     if not _still_held(sim, held):
         return _fail("object_dropped", budget.used)
     return _ok(budget.used) if ok else _fail("timeout", budget.used)

@@ -26,7 +26,9 @@ GRAVITY = 9.81
 class MotionLimits:
     """Set-point speeds, arrival tolerances and the default grip force."""
 
-    speed: float = 0.4  # m/s
+    speed: float = 0.8  # m/s
+    acceleration: float = 4.0  # m/s², of the set-point's speed profile
+    corner_speed: float = 0.2  # m/s at a via point
     slow_speed: float = 0.08  # m/s, for the last centimetres of a descent or a search for contact
     turn_rate: float = 2.5  # rad/s
     tolerance: float = 0.003  # m
@@ -35,6 +37,7 @@ class MotionLimits:
     still_speed: float = 0.01  # m/s: the end effector counts as still below this
     integral_gain: float = 0.15  # per control step
     integral_limit: float = 0.03  # m
+    integral_zone: float = 0.01  # m: the integral term accumulates only this close to the target
     grip_force: float = 40.0  # N per finger (the Panda hand holds 70 N continuously)
 
 
@@ -75,6 +78,50 @@ def _slerp_rotation(start: np.ndarray, end: np.ndarray, fraction: float) -> np.n
     return mat.reshape(3, 3)
 
 
+def _rotation_axis(start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """Unit axis (world frame) of the rotation taking ``start`` to ``end``."""
+    quat, axis = np.zeros(4), np.zeros(3)
+    mujoco.mju_mat2Quat(quat, (end @ start.T).flatten())
+    norm = np.linalg.norm(quat[1:])
+    if norm > 1e-12:
+        axis = np.sign(quat[0] or 1.0) * quat[1:] / norm
+    return axis
+
+
+def speed_profile(length: float, start_speed: float, cruise: float, acceleration: float,
+                  end_speed: float = 0.0) -> list[tuple[float, float, float]]:
+    """(arc length, speed, mean acceleration) of a set-point at the end of each control step along a path
+    of ``length``: a trapezoid accelerating from ``start_speed`` to at most ``cruise`` and braking to
+    ``end_speed`` (0: rest), sampled from the continuous profile at the control rate."""
+    dt = 1.0 / CONTROL_HZ
+    if length <= 1e-9:
+        return []
+    v0, ve, a = min(start_speed, cruise), min(end_speed, cruise), acceleration
+    if v0**2 - ve**2 > 2.0 * a * length:  # too fast to brake at the nominal rate: brake harder
+        a = (v0**2 - ve**2) / (2.0 * length)
+    peak = max(v0, ve, min(cruise, float(np.sqrt((2.0 * a * length + v0**2 + ve**2) / 2.0))))
+    t1, t3 = (peak - v0) / a, (peak - ve) / a
+    cruise_length = max(0.0, length - (peak**2 - v0**2) / (2 * a) - (peak**2 - ve**2) / (2 * a))
+    t2 = cruise_length / peak if peak > 0 else 0.0
+    total = t1 + t2 + t3
+
+    def at(t: float) -> tuple[float, float]:
+        if t <= t1:
+            return v0 * t + a * t * t / 2, v0 + a * t
+        s1 = v0 * t1 + a * t1 * t1 / 2
+        if t <= t1 + t2:
+            return s1 + peak * (t - t1), peak
+        u = min(t - t1 - t2, t3)
+        return min(length, s1 + peak * t2 + peak * u - a * u * u / 2), peak - a * u
+
+    out, v_before = [], v0
+    for k in range(1, int(np.ceil(total / dt - 1e-9)) + 1):
+        s, v = at(min(k * dt, total))
+        out.append((s if k * dt < total else length, v, (v - v_before) / dt))
+        v_before = v
+    return out
+
+
 def rotation_angle(a: np.ndarray, b: np.ndarray) -> float:
     """Angle (rad) of the rotation between two rotation matrices."""
     return float(np.arccos(np.clip((np.trace(a.T @ b) - 1.0) / 2.0, -1.0, 1.0)))
@@ -100,17 +147,25 @@ class Robot:
         self.physics_steps = 0
         self.step_hook: Callable[[], None] | None = None  # called after every control step (disturbances)
         self._integral = np.zeros(3)
+        self._velocity = np.zeros(6)  # the set-point's twist and its rate, fed forward to the controller
+        self._acceleration = np.zeros(6)
+        self._leg_speed = 0.0  # the speed a via point was passed at: the next leg starts from it
         self.target_position, self.target_rotation = self.controller.site_pose(data)
+        self._start_position = self.target_position.copy()  # the set-point at the start of the control step
 
     # -- state ------------------------------------------------------------------------------------
 
     def reset(self) -> None:
         """Forget the integral term and the last target, and restore the default grip force (after staging)."""
         self._integral[:] = 0.0
+        self._velocity[:] = 0.0
+        self._acceleration[:] = 0.0
+        self._leg_speed = 0.0
         self.physics_steps = 0
         self.step_hook = None
         self.set_grip_force(self.limits.grip_force)
         self.target_position, self.target_rotation = self.controller.site_pose(self.data)
+        self._start_position = self.target_position.copy()
 
     def eef_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Grip-site position and rotation (world frame)."""
@@ -154,73 +209,104 @@ class Robot:
 
     def hold(self, control_steps: int) -> None:
         """Keep the last target for ``control_steps``."""
+        self._velocity[:] = 0.0
+        self._acceleration[:] = 0.0
         self._run(control_steps)
 
     def _run(self, control_steps: int) -> None:
         for _ in range(control_steps):
-            self.controller.step(self.data, self.target_position + self._integral, self.target_rotation)
+            self.controller.step(self.data, self.target_position + self._integral, self.target_rotation,
+                                 start_position=self._start_position + self._integral,
+                                 target_velocity=self._velocity, target_acceleration=self._acceleration)
+            self._start_position = self.target_position.copy()
             self.physics_steps += SUBSTEPS
             if self.step_hook is not None:
                 self.step_hook()
 
     def _integrate(self) -> None:
+        """Accumulate the remaining position error (only near the target: far off, it would wind up)."""
         error = self.target_position - self.data.site_xpos[self.controller.site]
+        if np.linalg.norm(error) > self.limits.integral_zone:
+            return
         lim = self.limits.integral_limit
         self._integral = np.clip(self._integral + self.limits.integral_gain * error, -lim, lim)
 
     def move_to(self, position, rotation=None, *, speed: float | None = None, budget: int = 200,
-                stop: Callable[[], bool] | None = None, via: bool = False) -> MotionOutcome:
+                stop: Callable[[], bool] | None = None, via: bool = False,
+                end_speed: float | None = None) -> MotionOutcome:
         """Move the grip site along a straight line to ``position`` (and ``rotation``), then settle there.
 
-        Ends when the pose is within tolerance and the hand is still (a ``via`` point: as soon as the hand
-        is within ``via_tolerance``, moving on), when ``stop()`` returns True (checked every control step),
-        or after ``budget`` control steps.
+        The set-point follows a trapezoidal speed profile (``acceleration``, cruise at ``speed``) and the
+        controller is fed its velocity, so the hand tracks it closely. A ``via`` point (a corner of a path)
+        is passed at ``corner_speed`` (or ``end_speed``, if given) and counts as reached once the hand is
+        within ``via_tolerance``; the next motion starts from that speed. Any
+        other motion ends when the pose is within tolerance and the hand is still. ``stop()`` (checked every
+        control step) ends it early; so does the ``budget`` of control steps.
         """
         lim = self.limits
         start_p, start_r = self.target_position.copy(), self.target_rotation.copy()
         goal_p = np.asarray(position, dtype=np.float64)
         goal_r = start_r if rotation is None else np.asarray(rotation, dtype=np.float64)
-        dt = 1.0 / CONTROL_HZ
+        cruise = speed or lim.speed
         distance, angle = float(np.linalg.norm(goal_p - start_p)), rotation_angle(start_r, goal_r)
-        n = max(1, int(np.ceil(max(distance / ((speed or lim.speed) * dt), angle / (lim.turn_rate * dt)))))
+        length = max(distance, angle * cruise / lim.turn_rate)  # path length in "metres at cruise speed"
+        axis = _rotation_axis(start_r, goal_r) if angle > 1e-6 else np.zeros(3)
+        if end_speed is None:
+            end_speed = min(cruise, lim.corner_speed) if via else 0.0
+        profile = speed_profile(length, min(cruise, self._leg_speed), cruise, lim.acceleration, end_speed)
+        self._leg_speed = 0.0
         steps = 0
-        for k in range(1, n + 1):
+        direction = np.concatenate([(goal_p - start_p), axis * angle]) / max(length, 1e-12)
+        for s, v, acceleration in profile:
             if steps >= budget:
-                return MotionOutcome(False, False, steps)
-            f = k / n
+                return self._end(False, False, steps)
+            f = s / length
             self.target_position = start_p + f * (goal_p - start_p)
             self.target_rotation = _slerp_rotation(start_r, goal_r, f) if angle > 1e-6 else goal_r
+            self._velocity[:] = direction * v
+            self._acceleration[:] = direction * acceleration
             self._run(1)
             steps += 1
             if stop is not None and stop():
                 self._freeze()
-                return MotionOutcome(False, True, steps)
+                return self._end(False, True, steps)
+        self._velocity[:] = 0.0
+        self._acceleration[:] = 0.0
+        if via and profile:
+            self._leg_speed = profile[-1][1]
         while steps < budget:
-            self._integrate()
-            self._run(1)
-            steps += 1
-            if stop is not None and stop():
-                self._freeze()
-                return MotionOutcome(False, True, steps)
             position_now, rotation_now = self.eef_pose()
             if via and np.linalg.norm(position_now - goal_p) < lim.via_tolerance:
                 return MotionOutcome(True, False, steps)
             if (np.linalg.norm(position_now - goal_p) < lim.tolerance
                     and rotation_angle(rotation_now, goal_r) < lim.angle_tolerance and self.eef_speed() < lim.still_speed):
-                return MotionOutcome(True, False, steps)
-        return MotionOutcome(False, False, steps)
+                return self._end(True, False, steps)
+            self._integrate()
+            self._run(1)
+            steps += 1
+            if stop is not None and stop():
+                self._freeze()
+                return self._end(False, True, steps)
+        return self._end(False, False, steps)
+
+    def _end(self, reached: bool, stopped: bool, steps: int) -> MotionOutcome:
+        self._leg_speed = 0.0
+        self._velocity[:] = 0.0
+        self._acceleration[:] = 0.0
+        return MotionOutcome(reached, stopped, steps)
 
     def _freeze(self) -> None:
         """Make the current position the target (after a stop)."""
         self.target_position = self.data.site_xpos[self.controller.site].copy()
 
     def actuate_gripper(self, close: bool, *, opening: float | None = None, budget: int = 40, min_steps: int = 3) -> int:
-        """Open (fully or to ``opening``) or close the fingers and wait until they stop moving; returns the
-        control steps used."""
+        """Open (fully or to ``opening``) or close the fingers and wait until they stop moving (an opening
+        also ends within 4 mm of its width: the fingers creep the last millimetres); returns the control steps used."""
         self.command_gripper(close, opening)
+        width = None if close else float(self.world.gripper_open[0] - self.world.gripper_open[1]) if opening is None else opening
         for steps in range(1, budget + 1):
             self._run(1)
-            if steps >= min_steps and self.finger_speed() < 1e-3:
+            if steps >= min_steps and (self.finger_speed() < 1e-3 or (width is not None and abs(self.opening() - width) < 0.004)):
                 return steps
         return budget
 

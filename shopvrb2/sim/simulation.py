@@ -18,7 +18,7 @@ import numpy as np
 from shopvrb2.records import ObjectState, RobotState, Scene
 from shopvrb2.sim.robot import PHYSICS_HZ, MotionLimits, Robot
 from shopvrb2.sim.sensors import ScaleNoise, SqueezeSettings, WristScale
-from shopvrb2.world.assembly import World
+from shopvrb2.world.assembly import World, build_scene_world
 from shopvrb2.world.staging import stage_scene, world_aabb
 
 TABLE, FINGER_1, FINGER_2, ROBOT, OTHER = -1, -2, -3, -4, -5
@@ -49,29 +49,45 @@ class PoseEstimate:
 
 
 class Simulation:
-    """The physics of one episode at a time on a pooled world (reuse it across episodes)."""
+    """The physics of one episode at a time (reuse it across episodes).
+
+    ``pool`` is the pooled world that scenes are generated and rendered in. Each episode steps a
+    physics-only world compiled for its own objects (:func:`build_scene_world`, cached), which costs about
+    half as much per ``mj_step``; :meth:`render_data` mirrors its state into the pooled world for the camera.
+    """
 
     def __init__(self, world: World, *, scale_noise: ScaleNoise = DEFAULT_SCALE_NOISE,
                  squeeze: SqueezeSettings = DEFAULT_SQUEEZE, limits: MotionLimits = DEFAULT_LIMITS) -> None:
-        self.world, self.model = world, world.model
-        self.data = world.new_data()
-        self.robot = Robot(world, self.data, limits)
+        self.pool, self.limits = world, limits
+        self._use_world(world)
+        self._render_data: mujoco.MjData | None = None
+        self._render_active: list[int] | None = None
+        self.render_slots: list[int] = []  # the pooled slot of each object, once rendered
         self.scale_noise, self.squeeze_settings = scale_noise, squeeze
         self.scene: Scene | None = None
         self.slots: list[int] = []
         self.measured: dict[str, dict[int, float]] = {"weight": {}, "stiffness": {}}
         self.rng = np.random.default_rng(0)
         self.scale = WristScale(scale_noise, self.rng)
-        self._owner = np.full(self.model.ngeom, OTHER, dtype=np.int64)
         self.grasps: dict[int, object] = {}  # object index → the GraspPose of the last approach
         self.estimates: dict[int, PoseEstimate] = {}  # what move/approach plan from instead of the truth
         self.collided_headings: dict[int, list[float]] = {}  # grasp headings whose approach collided
 
     # -- episode ----------------------------------------------------------------------------------
 
+    def _use_world(self, world: World) -> None:
+        self.world, self.model = world, world.model
+        self.data = world.new_data()
+        self.robot = Robot(world, self.data, self.limits)
+        self._owner = np.full(self.model.ngeom, OTHER, dtype=np.int64)
+
     def reset(self, scene: Scene, seed: int) -> None:
         """Stage ``scene`` at its settled poses with the robot at home; sensor noise comes from ``seed``."""
+        world = build_scene_world(scene.dataset, tuple((o.model, o.size) for o in scene.objects))
+        if world is not self.world:
+            self._use_world(world)
         self.scene = scene
+        self.render_slots = []
         self.slots = stage_scene(self.world, self.data, scene)
         self.robot.reset()
         owner = self._owner
@@ -91,6 +107,25 @@ class Simulation:
         self.robot.hold(START_SETTLE_STEPS)
         self.scale.tare(self.robot.still_reading(TARE_SECONDS))
         self.robot.physics_steps = 0
+
+    def render_data(self) -> mujoco.MjData:
+        """The current state mirrored into the pooled world (its kinematics only), for rendering there;
+        :attr:`render_slots` gives each object's pooled slot."""
+        pool = self.pool
+        if self._render_data is None:
+            self._render_data = pool.new_data()
+        data = self._render_data
+        if not self.render_slots or pool.active is not self._render_active:  # restaged by someone else since
+            self.render_slots = stage_scene(pool, data, self.scene)
+            self._render_active = pool.active
+        robot_nq = self.world.slots[0].qpos if self.world.slots else self.model.nq
+        data.qpos[:robot_nq] = self.data.qpos[:robot_nq]
+        for mine, theirs in zip(self.slots, self.render_slots, strict=True):
+            a, b = self.world.slots[mine].qpos, pool.slots[theirs].qpos
+            data.qpos[b : b + 7] = self.data.qpos[a : a + 7]
+        mujoco.mj_kinematics(pool.model, data)
+        mujoco.mj_camlight(pool.model, data)
+        return data
 
     @property
     def sim_time(self) -> float:

@@ -12,8 +12,8 @@ robot, so "left" is y < 0 and "right" is y > 0 in the image.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from functools import lru_cache
+from dataclasses import dataclass, field, replace
+from functools import cache, lru_cache
 
 import mujoco
 import numpy as np
@@ -186,10 +186,48 @@ def _geoms_of_body(model: mujoco.MjModel, body: int) -> np.ndarray:
     return np.flatnonzero(model.geom_bodyid == body)
 
 
+@cache
+def _shape(dataset: str, key: str, size: str) -> ShapeModel:
+    object_set = get_object_set(dataset)
+    return object_set.shape_of(object_set.by_key[key], size)
+
+
+def _finish_spec(spec: mujoco.MjSpec, width: int, height: int, msaa: int, camera_pose: CameraPose) -> None:
+    """Offscreen buffer, materials, the scene camera and the key light."""
+    spec.visual.global_.offwidth = max(width, 640)
+    spec.visual.global_.offheight = max(height, 480)
+    spec.visual.quality.offsamples = msaa
+    spec.visual.map.znear = 0.01
+    spec.visual.map.zfar = 20.0
+    _add_materials(spec)
+    spec.worldbody.add_camera(name="scene", pos=list(camera_pose.position),
+                              quat=list(_look_at_quat(camera_pose.position, camera_pose.target)),
+                              fovy=camera_pose.fovy_deg)
+    spec.worldbody.add_light(name="key", pos=[1.6, -1.2, 2.2], dir=[-0.55, 0.45, -0.7], diffuse=[0.45] * 3,
+                             specular=[0.3] * 3, castshadow=False)
+
+
+def _add_bodies(spec: mujoco.MjSpec, object_set: ObjectSet, variants, *, visuals: bool) -> list:
+    """One free body per (object, size) in ``variants``, in order, parked apart; returns the naming records
+    that :func:`_index_world` reads."""
+    names, meshes = [], set()
+    for spec_obj, size in variants:
+        shape = _shape(object_set.dataset, spec_obj.key, size)
+        i = len(names)
+        park = np.array([-4.0 - 0.6 * (i % 12), -4.0 - 0.6 * (i // 12), 3.0])
+        name = f"pool{i:03d}_{spec_obj.key}_{size.replace('-', '_')}"
+        variant = f"{spec_obj.key}_{size.replace('-', '_')}"
+        _add_variant_body(spec, name, variant, shape if visuals else replace(shape, visual=[]),
+                          MATERIALS[spec_obj.material].friction, park, meshes)
+        names.append((spec_obj, size, shape, name))
+    return names
+
+
 @lru_cache(maxsize=4)
 def build_world(dataset: str = "shop-vrb2", copies: int = DEFAULT_COPIES, width: int = 640, height: int = 480,
                 msaa: int = 0, camera_pose: CameraPose = CameraPose(), robot_detail: float = 0.2) -> World:
-    """Build (once per process and settings) the world for an object set.
+    """Build (once per process and settings) the pooled world of an object set: the one that scenes are
+    generated and rendered in.
 
     Args:
         dataset: registered object set name.
@@ -203,29 +241,35 @@ def build_world(dataset: str = "shop-vrb2", copies: int = DEFAULT_COPIES, width:
     spec = _robosuite_spec()
     if robot_detail < 1.0:
         _simplify_robot_visuals(spec, robot_detail)
-    spec.visual.global_.offwidth = max(width, 640)
-    spec.visual.global_.offheight = max(height, 480)
-    spec.visual.quality.offsamples = msaa
-    spec.visual.map.znear = 0.01
-    spec.visual.map.zfar = 20.0
-    _add_materials(spec)
-    spec.worldbody.add_camera(name="scene", pos=list(camera_pose.position),
-                              quat=list(_look_at_quat(camera_pose.position, camera_pose.target)),
-                              fovy=camera_pose.fovy_deg)
-    spec.worldbody.add_light(name="key", pos=[1.6, -1.2, 2.2], dir=[-0.55, 0.45, -0.7], diffuse=[0.45] * 3,
-                             specular=[0.3] * 3, castshadow=False)
-    names, meshes = [], set()
-    for spec_obj, size in object_set.variants():
-        shape = object_set.shape_of(spec_obj, size)
-        for _ in range(copies):
-            i = len(names)
-            park = np.array([-4.0 - 0.6 * (i % 12), -4.0 - 0.6 * (i // 12), 3.0])
-            name = f"pool{i:03d}_{spec_obj.key}_{size.replace('-', '_')}"
-            variant = f"{spec_obj.key}_{size.replace('-', '_')}"
-            _add_variant_body(spec, name, variant, shape, MATERIALS[spec_obj.material].friction, park, meshes)
-            names.append((spec_obj, size, shape, name))
-    model = spec.compile()
-    return _index_world(object_set, model, names, camera_pose)
+    _finish_spec(spec, width, height, msaa, camera_pose)
+    variants = [variant for variant in object_set.variants() for _ in range(copies)]
+    names = _add_bodies(spec, object_set, variants, visuals=True)
+    return _index_world(object_set, spec.compile(), names, camera_pose)
+
+
+@lru_cache(maxsize=1)
+def _physics_robot_spec() -> mujoco.MjSpec:
+    """robosuite's Panda and table without any visual geometry (compiles in milliseconds)."""
+    spec = _robosuite_spec()
+    for geom in [g for g in spec.geoms if g.group == VISUAL_GROUP]:
+        spec.delete(geom)
+    used = {g.meshname for g in spec.geoms}
+    for mesh in [m for m in spec.meshes if m.name not in used]:
+        spec.delete(mesh)
+    return spec
+
+
+@lru_cache(maxsize=8)
+def build_scene_world(dataset: str, variants: tuple[tuple[str, str], ...]) -> World:
+    """A physics-only world holding exactly ``variants`` ((object key, size), in scene order) beside the
+    robot: no visual geometry, no parked bodies, so each ``mj_step`` costs about half as much as in the
+    pooled world (docs/performance.md). Compiles in about 30 ms; render its states in the pooled world
+    (:meth:`shopvrb2.sim.simulation.Simulation.render_data`)."""
+    object_set = get_object_set(dataset)
+    spec = _physics_robot_spec().copy()
+    _finish_spec(spec, 640, 480, 0, CameraPose())
+    names = _add_bodies(spec, object_set, [(object_set.by_key[key], size) for key, size in variants], visuals=False)
+    return _index_world(object_set, spec.compile(), names, CameraPose())
 
 
 def _index_world(object_set, model, names, camera_pose) -> World:
@@ -235,9 +279,9 @@ def _index_world(object_set, model, names, camera_pose) -> World:
         body = model.body(name).id
         joint = model.body_jntadr[body]
         geoms = _geoms_of_body(model, body)
-        visual = np.array([g for g in geoms if model.geom_group[g] == HIDDEN_GROUP])
-        collision = np.array([g for g in geoms if model.geom_group[g] == COLLISION_GROUP])
-        tinted = np.array([model.geom(g).name.endswith("_body") for g in visual])
+        visual = np.array([g for g in geoms if model.geom_group[g] == HIDDEN_GROUP], dtype=np.int64)
+        collision = np.array([g for g in geoms if model.geom_group[g] == COLLISION_GROUP], dtype=np.int64)
+        tinted = np.array([model.geom(g).name.endswith("_body") for g in visual], dtype=bool)
         vertices = np.vstack([p.vertices for p in shape.visual])
         slots.append(Slot(spec_obj.key, size, body, int(model.jnt_qposadr[joint]), int(model.jnt_dofadr[joint]),
                           visual, tinted, collision, float(model.body_mass[body]), model.body_inertia[body].copy(),
