@@ -31,6 +31,8 @@ LIFT_HEIGHT = 0.12  # m
 RETREAT = 0.04  # m the hand backs off upwards after letting an object go
 RELEASE_GAP = 0.03  # m a side grasp opens by to let go
 CARRY_SPEED = 0.35  # m/s while carrying: a rim grasp holds a bowl by its edge
+CARRY_ACCELERATION = 1.5  # m/s² while carrying (lift, move, lower), for the same reason
+CARRYING = {"speed": CARRY_SPEED, "acceleration": CARRY_ACCELERATION}
 MAX_HEIGHT = 0.55  # m: the highest the grip site is sent
 REACH = (0.27, 0.80)  # m: horizontal distance from the robot base the hand can work at, pointing down
 ZONES = {"left": -1.0, "right": 1.0}  # sign of y
@@ -98,7 +100,7 @@ def _go(sim: Simulation, position, rotation, budget: _Budget, **kw) -> bool:
 
 
 def _travel(sim: Simulation, goal_xy: np.ndarray, goal_z: float, rotation, budget: _Budget, exclude: set[int],
-            hang: float, speed: float | None = None) -> bool:
+            hang: float, carrying: bool = False) -> bool:
     """Cross at a safe height to above ``goal_xy`` (turning to ``rotation``), then descend to ``goal_z``.
 
     The safe height clears the tallest object (not in ``exclude``) by ``TRAVEL_MARGIN`` plus what the hand
@@ -113,7 +115,8 @@ def _travel(sim: Simulation, goal_xy: np.ndarray, goal_z: float, rotation, budge
         legs.append(((goal_xy[0], goal_xy[1], safe), rotation))
     legs.append(((goal_xy[0], goal_xy[1], goal_z), rotation))
     last = len(legs) - 1
-    return all(_go(sim, p, r, budget, speed=speed, via=k < last) for k, (p, r) in enumerate(legs))
+    motion = CARRYING if carrying else {}
+    return all(_go(sim, p, r, budget, via=k < last, **motion) for k, (p, r) in enumerate(legs))
 
 
 def _still_held(sim: Simulation, held: int | None) -> bool:
@@ -137,17 +140,30 @@ class _Flat:
     def __init__(self, sim: Simulation, i: int) -> None:
         self.center, yaw = sim.pose(i)[0][:2], sim.yaw(i)
         self.rotation = np.array([[math.cos(yaw), math.sin(yaw)], [-math.sin(yaw), math.cos(yaw)]])  # world → own
-        extent = np.asarray(sim.scene.objects[i].bbox[:2])
+        extent = np.asarray(sim.world.slots[sim.slots[i]].extents[:2])
         self.round = bool(abs(extent[0] - extent[1]) < 1e-6)
-        self.half = extent / 2 - FLAT_SUPPORT_MARGIN
-        self.lo, self.hi = (b[:2] for b in sim.aabb(i))
+        self.outer = extent / 2
+        self.half = self.outer - FLAT_SUPPORT_MARGIN
 
-    def holds(self, lo: np.ndarray, hi: np.ndarray) -> bool:
-        """Whether the footprint box ``lo``..``hi`` lies wholly on the support, clear of its rim."""
+    def holds(self, lo: np.ndarray, hi: np.ndarray, radius: float | None = None) -> bool:
+        """Whether the footprint box ``lo``..``hi`` (the circle of ``radius`` inscribed in it, for a round
+        object) lies wholly on the support, clear of its rim."""
+        if radius is not None:
+            centre = (lo + hi) / 2 - self.center
+            if self.round:
+                return bool(np.linalg.norm(centre) + radius <= self.half[0])
+            return bool(np.all(np.abs(self.rotation @ centre) + radius <= self.half))
         corners = np.array([[x, y] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])]) - self.center
         if self.round:
             return bool(np.all(np.linalg.norm(corners, axis=1) <= self.half[0]))
         return bool(np.all(np.abs(corners @ self.rotation.T) <= self.half))
+
+    def clearance(self, centre: np.ndarray, radius: float) -> float:
+        """Distance from a circle (a footprint, or the circle around one) to the support's own outline."""
+        local = self.rotation @ (centre - self.center)
+        if self.round:
+            return float(np.linalg.norm(local) - self.outer[0] - radius)
+        return float(np.linalg.norm(np.maximum(np.abs(local) - self.outer, 0.0)) - radius)
 
 
 def free_spot(sim: Simulation, side: str, held: int, offset: np.ndarray) -> np.ndarray | None:
@@ -158,6 +174,9 @@ def free_spot(sim: Simulation, side: str, held: int, offset: np.ndarray) -> np.n
     origin = sim.pose(held)[0][:2]
     lo, hi = sim.aabb(held)
     below, above = lo[:2] - origin, hi[:2] - origin
+    extent = sim.world.slots[sim.slots[held]].extents
+    radius = extent[0] / 2 if abs(extent[0] - extent[1]) < 1e-6 else None  # a round footprint
+    footprint_radius = radius or float(np.linalg.norm(above - below)) / 2
     hand_bottom = sim.robot.eef_pose()[0][2] - lo[2] + HAND_BOTTOM  # over the table, once put down
     others = [sim.aabb(i) for i in range(sim.count) if i != held and not _flat_support(sim, i)]
     flats = [_Flat(sim, i) for i in range(sim.count) if i != held and _flat_support(sim, i)]
@@ -174,9 +193,9 @@ def free_spot(sim: Simulation, side: str, held: int, offset: np.ndarray) -> np.n
             if not _reachable(point - offset) or float(np.hypot(*(point - offset))) > PLACE_REACH:
                 continue
             gap = min((_rect_gap(point + below, point + above, b_lo, b_hi) for b_lo, b_hi in boxes), default=1.0)
-            for flat in flats:  # on a tray or board: wholly on it (its own rectangle), or clear of its box
-                if not flat.holds(point + below, point + above):
-                    gap = min(gap, _rect_gap(point + below, point + above, flat.lo, flat.hi))
+            for flat in flats:  # on a tray or board: wholly on it, or clear of it (of its own outline)
+                if not flat.holds(point + below, point + above, radius):
+                    gap = min(gap, flat.clearance(point + (below + above) / 2, footprint_radius))
             outline = hand_outline(point - offset, axis, across)
             gap = min(gap, *(box_distance(c, b_lo, b_hi) for b_lo, b_hi in tall for c in outline)) if tall else gap
             key = (round(min(gap, 0.06), 3), -float(np.hypot(x - 0.5, y_abs - 0.19)))
@@ -215,8 +234,7 @@ def move(sim: Simulation, action: Action) -> PrimitiveResult:
     if not _reachable(goal_xy):
         return _fail("unreachable")
     exclude = {held} if held is not None else set()
-    if not _travel(sim, goal_xy, min(goal_z, MAX_HEIGHT), None, budget, exclude, hang,
-                   speed=CARRY_SPEED if held is not None else None):
+    if not _travel(sim, goal_xy, min(goal_z, MAX_HEIGHT), None, budget, exclude, hang, carrying=held is not None):
         return _fail("object_dropped" if not _still_held(sim, held) else "timeout", budget.used)
     if not _still_held(sim, held):
         return _fail("object_dropped", budget.used)
@@ -312,7 +330,8 @@ def lift(sim: Simulation, action: Action) -> PrimitiveResult:
     eef = sim.robot.eef_pose()[0]
     budget = _Budget(BUDGET["lift"])
     # ends as soon as the hand is near the top (a via point): the next primitive waits for what it needs
-    ok = _go(sim, (eef[0], eef[1], min(MAX_HEIGHT, eef[2] + LIFT_HEIGHT)), None, budget, via=True, end_speed=0.0)
+    ok = _go(sim, (eef[0], eef[1], min(MAX_HEIGHT, eef[2] + LIFT_HEIGHT)), None, budget, via=True, end_speed=0.0,
+             **CARRYING)
     if not _still_held(sim, held):
         return _fail("object_dropped", budget.used)
     return _ok(budget.used) if ok else _fail("timeout", budget.used)
@@ -336,7 +355,7 @@ def lower(sim: Simulation, action: Action) -> PrimitiveResult:
 
     fast_z = support + hang + 0.02
     if eef[2] > fast_z:
-        _go(sim, (eef[0], eef[1], fast_z), None, budget, stop=landed, via=True)
+        _go(sim, (eef[0], eef[1], fast_z), None, budget, stop=landed, via=True, **CARRYING)
     if not landed():  # search for the support slowly, down to 1 cm below the table top
         outcome = sim.robot.move_to((eef[0], eef[1], hang - 0.01), None, budget=budget.left,
                                     speed=sim.robot.limits.slow_speed, stop=landed)

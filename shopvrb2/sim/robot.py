@@ -232,11 +232,12 @@ class Robot:
         self._integral = np.clip(self._integral + self.limits.integral_gain * error, -lim, lim)
 
     def move_to(self, position, rotation=None, *, speed: float | None = None, budget: int = 200,
-                stop: Callable[[], bool] | None = None, via: bool = False,
-                end_speed: float | None = None) -> MotionOutcome:
+                stop: Callable[[], bool] | None = None, via: bool = False, end_speed: float | None = None,
+                acceleration: float | None = None) -> MotionOutcome:
         """Move the grip site along a straight line to ``position`` (and ``rotation``), then settle there.
 
-        The set-point follows a trapezoidal speed profile (``acceleration``, cruise at ``speed``) and the
+        The set-point follows a trapezoidal speed profile (``acceleration``, cruise at ``speed``; both default
+        to the limits') and the
         controller is fed its velocity, so the hand tracks it closely. A ``via`` point (a corner of a path)
         is passed at ``corner_speed`` (or ``end_speed``, if given) and counts as reached once the hand is
         within ``via_tolerance``; the next motion starts from that speed. Any
@@ -253,7 +254,7 @@ class Robot:
         axis = _rotation_axis(start_r, goal_r) if angle > 1e-6 else np.zeros(3)
         if end_speed is None:
             end_speed = min(cruise, lim.corner_speed) if via else 0.0
-        profile = speed_profile(length, min(cruise, self._leg_speed), cruise, lim.acceleration, end_speed)
+        profile = speed_profile(length, min(cruise, self._leg_speed), cruise, acceleration or lim.acceleration, end_speed)
         self._leg_speed = 0.0
         steps = 0
         direction = np.concatenate([(goal_p - start_p), axis * angle]) / max(length, 1e-12)

@@ -1,5 +1,6 @@
 """The oracle closes the loop on every family; demonstrations are deterministic; the gym env passes check_env."""
 
+import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
@@ -10,6 +11,7 @@ from shopvrb2.generators.scenes import SceneGenerator
 from shopvrb2.generators.templates import builtin_templates
 from shopvrb2.io.dataset import load_sequences
 from shopvrb2.sim.simulation import Simulation
+from shopvrb2.world.assembly import build_scene_world
 
 
 @pytest.fixture(scope="module")
@@ -43,6 +45,20 @@ def test_same_episode_and_seed_give_the_same_trajectory(generator, sim):
     assert first.digest == second.digest and first.keyframes == second.keyframes
     other = Simulation(generator.world)  # a fresh MjData gives the same bytes
     assert demonstrate(other, scene, seed=9).digest == first.digest
+    build_scene_world.cache_clear()  # and so does a freshly compiled physics world
+    assert demonstrate(Simulation(generator.world), scene, seed=9).digest == first.digest
+
+
+def test_the_pooled_world_renders_the_physics_worlds_state(generator, sim):
+    scene = generator.make(5, 3, "train", builtin_templates()[6])
+    demonstrate(sim, scene, seed=1)
+    assert sim.model.nv < 50 < sim.pool.model.nv  # the episode stepped a world of its own objects only
+    data = sim.render_data()
+    for i, slot in enumerate(sim.render_slots):
+        np.testing.assert_allclose(data.xpos[sim.pool.slots[slot].body], sim.data.xpos[sim.world.slots[sim.slots[i]].body],
+                                   atol=1e-6)  # MjData's kinematics are those before the last step's integration
+    np.testing.assert_allclose(data.site_xpos[sim.pool.model.site("gripper0_grip_site").id], sim.robot.eef_pose()[0],
+                               atol=1e-6)
 
 
 def test_generated_sequences_are_linked_to_their_scenes(small_dataset):

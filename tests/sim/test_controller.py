@@ -1,9 +1,11 @@
-"""The operational-space controller on the pooled world: reaches and holds poses on raw MuJoCo."""
+"""The operational-space controller on the pooled world: reaches and holds poses on raw MuJoCo, and tracks
+the set-point of a motion along its speed profile."""
 
 import numpy as np
 import pytest
 
 from shopvrb2.sim import OperationalSpaceController
+from shopvrb2.sim.robot import Robot, speed_profile
 from shopvrb2.world.assembly import build_world
 from shopvrb2.world.staging import StagedObject, stage
 
@@ -46,3 +48,24 @@ def test_turns_the_gripper_about_the_vertical(setup):
     turned = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) @ rotation
     controller.step(data, start, turned, control_steps=40)
     assert _angle_deg(controller.site_pose(data)[1], turned) < 1.5
+
+
+@pytest.mark.parametrize("length,start,end", [(0.12, 0.0, 0.0), (0.4, 0.2, 0.2), (0.03, 0.8, 0.08), (0.0005, 0.0, 0.0)])
+def test_speed_profile_is_a_trapezoid_within_its_limits(length, start, end):
+    profile = speed_profile(length, start, 0.8, 4.0, end)
+    arc, speed, acceleration = (np.array(column) for column in zip(*profile, strict=True))
+    assert arc[-1] == length and np.all(np.diff(arc) > 0) and np.all(speed <= 0.8 + 1e-9)
+    assert speed[-1] <= end + 1e-9
+    assert np.all(np.abs(acceleration) <= max(4.0, (start**2 - end**2) / (2 * length)) + 1e-6)
+
+
+def test_the_hand_tracks_a_moving_set_point(setup):
+    world, data, _ = setup
+    robot = Robot(world, data)
+    start = robot.eef_pose()[0]
+    goal = start + np.array([0.15, -0.25, -0.1])
+    deviations = []
+    robot.step_hook = lambda: deviations.append(np.linalg.norm(robot.eef_pose()[0] - robot.target_position))
+    outcome = robot.move_to(goal)
+    assert outcome.reached and np.linalg.norm(robot.eef_pose()[0] - goal) < 0.003
+    assert max(deviations) < 0.03  # a pure PD target at 0.8 m/s would trail by about 9 cm

@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from shopvrb2.world.assembly import build_world
+from shopvrb2.world.assembly import build_scene_world, build_world
 from shopvrb2.world.staging import StagedObject, object_pose, settle, stage, world_aabb
 
 
@@ -79,3 +79,27 @@ def test_staging_is_exactly_repeatable(world):
         settle(world, data, 0.3)
         states.append(data.qpos.copy())
     assert np.array_equal(states[0], states[1])
+
+
+@pytest.mark.parametrize("key", ["bowl2", "plate1", "wine_glass1"])
+def test_a_vessel_stands_on_its_foot_alone(world, key):
+    data = world.new_data()
+    slot = _slot(world, key)
+    stage(world, data, [StagedObject(slot, "ceramic", "white", 0.3, (0.5, 0.1, 0.001), 0.4)])
+    assert settle(world, data, 1.0)
+    geoms = set(world.slots[slot].collision_geoms.tolist())
+    table = world.model.geom("table_collision").id
+    touching = [c for c in data.contact[: data.ncon] if {c.geom1, c.geom2} & geoms and table in (c.geom1, c.geom2)]
+    feet = {c.geom1 if c.geom1 in geoms else c.geom2 for c in touching}
+    assert 3 <= len(touching) <= 4 and len(feet) == 1  # one box–box patch, not one contact per wall segment
+    assert world.model.geom_type[feet.pop()] == mujoco.mjtGeom.mjGEOM_BOX
+
+
+def test_a_scene_world_holds_only_its_objects_and_matches_the_pool(world):
+    variants = (("bowl2", "medium-sized"), ("soda_can", "medium-sized"), ("bowl2", "medium-sized"))
+    scene_world = build_scene_world("shop-vrb2", variants)
+    assert scene_world.model.nv == 9 + 6 * len(variants) and scene_world.slots_by_variant[variants[0]] == [0, 2]
+    for slot, (key, size) in zip(scene_world.slots, variants, strict=True):
+        pooled = world.slots[_slot(world, key, size)]
+        assert slot.base_mass == pytest.approx(pooled.base_mass) and np.allclose(slot.base_inertia, pooled.base_inertia)
+        assert len(slot.collision_geoms) == len(pooled.collision_geoms) and len(slot.visual_geoms) == 0
