@@ -37,7 +37,8 @@ class Episode:
     sim_s: float
     primitives: int
     loop_steps_per_s: float
-    raw_steps_per_s: float
+    raw_steps_per_s: float  # raw mj_step on the episode's physics world
+    pooled_raw_steps_per_s: float  # raw mj_step on the pooled world with the same scene staged
 
 
 @lru_cache(maxsize=1)
@@ -52,11 +53,19 @@ def _setup(images: bool):
     return generator, sim, KeyframeCamera(sim, 320, 240) if images else None
 
 
-def _raw_rate(sim, scene, steps: int = 1000) -> float:
+def _raw_rate(sim, scene, steps: int = 1000) -> tuple[float, float]:
+    """Raw ``mj_step`` rates from the episode's initial state: on its physics world, and on the pooled world."""
+    from shopvrb2.world.staging import stage_scene
+
     sim.reset(scene, 0)
     t0 = time.perf_counter()
     mujoco.mj_step(sim.model, sim.data, nstep=steps)
-    return steps / (time.perf_counter() - t0)
+    rate = steps / (time.perf_counter() - t0)
+    data = sim.pool.new_data()
+    stage_scene(sim.pool, data, scene)
+    t0 = time.perf_counter()
+    mujoco.mj_step(sim.pool.model, data, nstep=steps)
+    return rate, steps / (time.perf_counter() - t0)
 
 
 def run_chunk(item: tuple[int, str, int, int, int, bool]) -> list[Episode]:
@@ -74,9 +83,9 @@ def run_chunk(item: tuple[int, str, int, int, int, bool]) -> list[Episode]:
         t0 = time.perf_counter()
         demo = demonstrate(sim, scene, seed * 1_000_003 + index, camera)
         wall = time.perf_counter() - t0
-        raw = _raw_rate(sim, scene)
+        raw, pooled = _raw_rate(sim, scene)
         episodes.append(Episode(template.family, index, demo.outcome, demo.reason, demo.success, wall, demo.sim_seconds,
-                                demo.primitives, demo.physics_steps / wall, raw))
+                                demo.primitives, demo.physics_steps / wall, raw, pooled))
     return episodes
 
 
@@ -119,6 +128,9 @@ def main() -> None:
         "loop_vs_raw_median": round(ratio, 3),
         "loop_steps_per_s_median": round(statistics.median(e.loop_steps_per_s for e in episodes)),
         "raw_mj_step_per_s_median": round(statistics.median(e.raw_steps_per_s for e in episodes)),
+        "raw_pooled_world_mj_step_per_s_median": round(statistics.median(e.pooled_raw_steps_per_s for e in episodes)),
+        "scene_world_vs_pooled_step_time_median": round(statistics.median(
+            e.pooled_raw_steps_per_s / e.raw_steps_per_s for e in episodes), 3),
         "median_s_per_episode": round(statistics.median(e.wall_s for e in episodes), 3),
         "episodes_per_s_all_workers": round(len(episodes) / elapsed, 3),
         "projected_hours_12000_scenes_with_demos": round(12000 / (len(episodes) / elapsed) / 3600, 2),

@@ -1,9 +1,11 @@
-"""World assembly: robosuite's Panda, gripper and table arena plus a pool of every catalog object, compiled once.
+"""World assembly: robosuite's Panda, gripper and table arena plus catalog objects, compiled into worlds.
 
-This is the only module that edits MJCF. A :class:`World` holds one compiled ``mujoco.MjModel`` in which every
-(object, size) variant of an object set exists ``copies`` times as a free body. A scene *stages* the
-bodies it needs (:mod:`shopvrb2.world.staging`) and parks the rest out of sight without contacts, so one
-model and one render context serve every scene, demonstration and evaluation episode in a process.
+This is the only module that edits MJCF. A :class:`World` holds one compiled ``mujoco.MjModel`` and its index
+tables. The *pooled* world (:func:`build_world`, once per process) holds every (object, size) variant of an
+object set ``copies`` times as a free body: a scene *stages* the bodies it needs
+(:mod:`shopvrb2.world.staging`) and parks the rest out of sight without contacts, so one model and one render
+context serve every scene in a process. A *scene* world (:func:`build_scene_world`) holds one episode's
+objects only and no visual geometry: episodes step it, at about half the cost per step.
 
 Frames: the world origin is the robot base, the table top is z = 0, the camera looks from +x towards the
 robot, so "left" is y < 0 and "right" is y > 0 in the image.

@@ -3,27 +3,13 @@
 import numpy as np
 import pytest
 
-from shopvrb2.catalog import MATERIALS
-from shopvrb2.records import Action, Scene, SceneObject
+from shopvrb2.records import Action
+from shopvrb2.sim.layouts import hand_built_scene
 from shopvrb2.sim.primitives import execute
 from shopvrb2.sim.sensors import ScaleNoise
 from shopvrb2.sim.simulation import Simulation
 from shopvrb2.world.assembly import build_world
 from shopvrb2.world.staging import StagedObject, stage
-
-
-def _scene_with(objects: list[dict]) -> Scene:
-    """A hand-built layout as a Scene record holding only what the simulation reads (objects and dataset)."""
-    catalog = build_world("shop-vrb2").object_set.by_key
-    records = []
-    for i, o in enumerate(objects):
-        spec = catalog[o["model"]]
-        records.append(SceneObject.model_construct(
-            index=i, model=o["model"], name=spec.name, size=spec.sizes[0], material=o["material"], colour="red",
-            weight_g=o["weight_g"], stiffness=o.get("stiffness", MATERIALS[o["material"]].stiffness),
-            pickupable=spec.flag("pickupable"), stackable=spec.flag("stackable"), stack_base=spec.flag("stack_base"),
-            position=(o["xy"][0], o["xy"][1], 0.0005), orientation=(1.0, 0.0, 0.0, 0.0)))
-    return Scene.model_construct(scene_id="hand-built", dataset="shop-vrb2", objects=records)
 
 
 @pytest.fixture(scope="module")
@@ -36,8 +22,8 @@ def act(sim, primitive, target=-1, side=""):
 
 
 def test_grasp_holds_through_a_move_and_weigh_reads_the_mass(sim):
-    scene = _scene_with([dict(model="soda_can", material="metal", weight_g=120.0, xy=(0.5, 0.15)),
-                         dict(model="mug3", material="ceramic", weight_g=240.0, xy=(0.45, -0.15))])
+    scene = hand_built_scene([dict(model="soda_can", material="metal", weight_g=120.0, xy=(0.5, 0.15)),
+                              dict(model="mug3", material="ceramic", weight_g=240.0, xy=(0.45, -0.15))])
     sim.reset(scene, seed=3)
     for i, truth in ((0, 120.0), (1, 240.0)):
         for primitive in ("move", "approach", "close_gripper", "lift"):
@@ -54,8 +40,8 @@ def test_grasp_holds_through_a_move_and_weigh_reads_the_mass(sim):
 
 
 def test_lower_onto_another_object_ends_resting_on_it(sim):
-    scene = _scene_with([dict(model="mug2", material="ceramic", weight_g=96.0, xy=(0.45, 0.12)),
-                         dict(model="plate1", material="ceramic", weight_g=288.0, xy=(0.55, -0.12))])
+    scene = hand_built_scene([dict(model="mug2", material="ceramic", weight_g=96.0, xy=(0.45, 0.12)),
+                              dict(model="plate1", material="ceramic", weight_g=288.0, xy=(0.55, -0.12))])
     sim.reset(scene, seed=1)
     for primitive, target in (("move", 0), ("approach", 0), ("close_gripper", 0), ("lift", 0), ("move", 1),
                               ("lower", 0), ("open_gripper", -1)):
@@ -66,7 +52,7 @@ def test_lower_onto_another_object_ends_resting_on_it(sim):
 
 
 def test_heuristic_flags_on_known_configurations(sim):
-    scene = _scene_with([dict(model="soda_can", material="metal", weight_g=120.0, xy=(0.5, 0.0))])
+    scene = hand_built_scene([dict(model="soda_can", material="metal", weight_g=120.0, xy=(0.5, 0.0))])
     sim.reset(scene, seed=0)
     state = sim.object_states()[0]
     assert not (state.in_gripper or state.approached or state.raised or state.gripper_over)
@@ -83,8 +69,8 @@ def test_heuristic_flags_on_known_configurations(sim):
 
 
 def test_squeeze_orders_a_soft_and_a_hard_object(sim):
-    scene = _scene_with([dict(model="soda_can", material="metal", weight_g=120.0, xy=(0.5, 0.15), stiffness=4.0e4),
-                         dict(model="soda_can", material="rubber", weight_g=120.0, xy=(0.5, -0.15), stiffness=1.5e3)])
+    scene = hand_built_scene([dict(model="soda_can", material="metal", weight_g=120.0, xy=(0.5, 0.15), stiffness=4.0e4),
+                              dict(model="soda_can", material="rubber", weight_g=120.0, xy=(0.5, -0.15), stiffness=1.5e3)])
     sim.reset(scene, seed=2)
     values = []
     for i in (0, 1):
@@ -98,7 +84,7 @@ def test_squeeze_orders_a_soft_and_a_hard_object(sim):
 
 
 def test_failures_are_reported_not_raised(sim):
-    scene = _scene_with([dict(model="plate1", material="ceramic", weight_g=288.0, xy=(0.5, 0.0))])
+    scene = hand_built_scene([dict(model="plate1", material="ceramic", weight_g=288.0, xy=(0.5, 0.0))])
     sim.reset(scene, seed=0)
     assert act(sim, "approach", 0).reason == "ungraspable"
     assert act(sim, "lift").reason == "nothing_held"
@@ -107,7 +93,7 @@ def test_failures_are_reported_not_raised(sim):
 
 
 def test_reset_restores_the_exact_state(sim):
-    scene = _scene_with([dict(model="soda_can", material="metal", weight_g=120.0, xy=(0.5, 0.1))])
+    scene = hand_built_scene([dict(model="soda_can", material="metal", weight_g=120.0, xy=(0.5, 0.1))])
     sim.reset(scene, seed=5)
     start = sim.state_digest()
     act(sim, "move", 0)
@@ -134,8 +120,8 @@ def test_staging_realises_stiffness_in_the_contacts():
 def test_success_checks_on_hand_built_final_states(sim):
     from shopvrb2.sim.checks import answer_correct, goal_achieved, goal_holds
 
-    scene = _scene_with([dict(model="mug2", material="ceramic", weight_g=96.0, xy=(0.45, 0.12)),
-                         dict(model="plate1", material="ceramic", weight_g=288.0, xy=(0.55, -0.12))])
+    scene = hand_built_scene([dict(model="mug2", material="ceramic", weight_g=96.0, xy=(0.45, 0.12)),
+                              dict(model="plate1", material="ceramic", weight_g=288.0, xy=(0.55, -0.12))])
     sim.reset(scene, seed=1)
     assert goal_holds(sim, "move_to[right]", [0]) and not goal_holds(sim, "move_to[left]", [0])
     assert not goal_holds(sim, "stack", [0, 1]) and not goal_holds(sim, "pick_up", [0])
