@@ -35,9 +35,12 @@ class MotionLimits:
     via_tolerance: float = 0.015  # m: a via point (a corner of a path) counts as passed this close
     angle_tolerance: float = 0.03  # rad
     still_speed: float = 0.01  # m/s: the end effector counts as still below this
+    settle_steps: int = 40  # control steps of settling after which a still hand near the pose counts as there
+    near_tolerance: float = 0.025  # m, and near_tilt (rad, of the hand's axis; its heading is free): "near"
+    near_tilt: float = 0.1  # for a pose that the arm cannot quite reach
     integral_gain: float = 0.15  # per control step
     integral_limit: float = 0.03  # m
-    integral_zone: float = 0.01  # m: the integral term accumulates only this close to the target
+    integral_zone: float = 0.03  # m: the integral term accumulates only this close to the target
     grip_force: float = 40.0  # N per finger (the Panda hand holds 70 N continuously)
 
 
@@ -241,8 +244,10 @@ class Robot:
         controller is fed its velocity, so the hand tracks it closely. A ``via`` point (a corner of a path)
         is passed at ``corner_speed`` (or ``end_speed``, if given) and counts as reached once the hand is
         within ``via_tolerance``; the next motion starts from that speed. Any
-        other motion ends when the pose is within tolerance and the hand is still. ``stop()`` (checked every
-        control step) ends it early; so does the ``budget`` of control steps.
+        other motion ends when the pose is within tolerance and the hand is still, or, after
+        ``settle_steps`` of settling, when the still hand is within ``near_tolerance``, its axis within
+        ``near_tilt`` whatever its heading (a pose that joint limits keep the arm from quite reaching). ``stop()`` (checked every control step) ends it
+        early; so does the ``budget`` of control steps.
         """
         lim = self.limits
         start_p, start_r = self.target_position.copy(), self.target_rotation.copy()
@@ -277,11 +282,15 @@ class Robot:
             self._leg_speed = profile[-1][1]
         while steps < budget:
             position_now, rotation_now = self.eef_pose()
-            if via and np.linalg.norm(position_now - goal_p) < lim.via_tolerance:
+            error = np.linalg.norm(position_now - goal_p)
+            if via and error < lim.via_tolerance:
                 return MotionOutcome(True, False, steps)
-            if (np.linalg.norm(position_now - goal_p) < lim.tolerance
-                    and rotation_angle(rotation_now, goal_r) < lim.angle_tolerance and self.eef_speed() < lim.still_speed):
+            still = self.eef_speed() < lim.still_speed
+            if error < lim.tolerance and rotation_angle(rotation_now, goal_r) < lim.angle_tolerance and still:
                 return self._end(True, False, steps)
+            tilt = float(np.arccos(np.clip(rotation_now[:, 2] @ goal_r[:, 2], -1.0, 1.0)))
+            if steps - len(profile) >= lim.settle_steps and error < lim.near_tolerance and tilt < lim.near_tilt and still:
+                return self._end(True, False, steps)  # as close as the arm gets (joint limits: near the base, wrist)
             self._integrate()
             self._run(1)
             steps += 1
