@@ -1,6 +1,7 @@
 """Oracle demonstrations: success per family with the failure reasons, seconds per episode, sequence
-lengths, and the control loop's physics steps per second against raw ``mujoco.mj_step`` on the same model
-(measured in the same worker, on the same staged scenes).
+lengths, and the control loop's physics steps per second against raw ``mujoco.mj_step`` on the same model,
+measured in the same worker: the episode's own ``mj_step`` calls are recorded (controls and step counts) and
+replayed raw from the same staged scene, so both pass through the same states.
 
 Run: ``.venv/bin/python bench/oracle_episodes.py --episodes 100 --workers 2 [--families stack] [--images]``.
 Scenes are generated on the fly (seeded, family-conditioned, as ``shopvrb2 generate`` does); scene
@@ -19,6 +20,7 @@ from functools import lru_cache
 from pathlib import Path
 
 import mujoco
+import numpy as np
 
 import shopvrb2  # noqa: F401
 from shopvrb2.parallel import make_executor
@@ -33,11 +35,14 @@ class Episode:
     outcome: str
     reason: str
     success: bool
+    generate_s: float  # generating the scene (sampling, settling, rendering)
     wall_s: float
     sim_s: float
     primitives: int
-    loop_steps_per_s: float
-    raw_steps_per_s: float  # raw mj_step on the episode's physics world
+    loop_steps_per_s: float  # physics steps over the episode's wall time (reset, planning and states included)
+    replayed_steps_per_s: float  # the episode's own mj_step calls and controls, replayed raw
+    replay_exact: bool  # the replay ended in the episode's final state
+    raw_steps_per_s: float  # raw mj_step from the initial state, on the episode's physics world
     pooled_raw_steps_per_s: float  # raw mj_step on the pooled world with the same scene staged
 
 
@@ -68,6 +73,46 @@ def _raw_rate(sim, scene, steps: int = 1000) -> tuple[float, float]:
     return rate, steps / (time.perf_counter() - t0)
 
 
+class _StepRecorder:
+    """Records the controls and step counts of every ``mujoco.mj_step`` call made inside the block."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[np.ndarray, int]] = []
+        self._step = mujoco.mj_step
+
+    def __enter__(self) -> _StepRecorder:
+        def step(model, data, nstep=1):
+            self.calls.append((data.ctrl.copy(), nstep))
+            self._step(model, data, nstep=nstep)
+
+        mujoco.mj_step = step
+        return self
+
+    def __exit__(self, *exc) -> None:
+        mujoco.mj_step = self._step
+
+    @property
+    def steps(self) -> int:
+        return sum(n for _, n in self.calls)
+
+
+def _replayed_rate(sim, scene, calls: list[tuple[np.ndarray, int]]) -> tuple[float, bool]:
+    """Raw ``mj_step`` through exactly the episode's states: its recorded controls, from the staged scene;
+    and whether the replay ended in the episode's final state."""
+    from shopvrb2.world.staging import stage_scene
+
+    final = sim.data.qpos.copy()
+    stage_scene(sim.world, sim.data, scene)
+    sim.robot.reset()
+    model, data = sim.model, sim.data
+    t0 = time.perf_counter()
+    for ctrl, nstep in calls:
+        data.ctrl[:] = ctrl
+        mujoco.mj_step(model, data, nstep=nstep)
+    rate = sum(n for _, n in calls) / (time.perf_counter() - t0)
+    return rate, bool(np.array_equal(final, data.qpos))
+
+
 def run_chunk(item: tuple[int, str, int, int, int, bool]) -> list[Episode]:
     """Episodes ``start``..``start+count`` of one family (runs in a worker)."""
     from shopvrb2.generators.demonstrations import demonstrate
@@ -79,13 +124,18 @@ def run_chunk(item: tuple[int, str, int, int, int, bool]) -> list[Episode]:
     episodes = []
     for k in range(start, start + count):
         index = family_index * 100_000 + k
-        scene = generator.make(index, seed, "train", template)
         t0 = time.perf_counter()
-        demo = demonstrate(sim, scene, seed * 1_000_003 + index, camera)
-        wall = time.perf_counter() - t0
+        scene = generator.make(index, seed, "train", template)
+        generate_s = time.perf_counter() - t0
+        with _StepRecorder() as recorder:
+            t0 = time.perf_counter()
+            demo = demonstrate(sim, scene, seed * 1_000_003 + index, camera)
+            wall = time.perf_counter() - t0
+        replayed, exact = _replayed_rate(sim, scene, recorder.calls)
         raw, pooled = _raw_rate(sim, scene)
-        episodes.append(Episode(template.family, index, demo.outcome, demo.reason, demo.success, wall, demo.sim_seconds,
-                                demo.primitives, demo.physics_steps / wall, raw, pooled))
+        episodes.append(Episode(template.family, index, demo.outcome, demo.reason, demo.success, generate_s, wall,
+                                demo.sim_seconds,
+                                demo.primitives, recorder.steps / wall, replayed, exact, raw, pooled))
     return episodes
 
 
@@ -122,18 +172,24 @@ def main() -> None:
         print(f"{family:28s} {sum(e.success for e in eps)}/{len(eps)}  median {table[family]['median_s']} s "
               f"(sim {table[family]['median_sim_s']} s)  primitives {table[family]['primitives_min_median_max']}")
     failures = collections.Counter(f"{e.family}: {e.outcome} {e.reason}".strip() for e in episodes if not e.success)
-    ratio = statistics.median(e.loop_steps_per_s / e.raw_steps_per_s for e in episodes)
+    ratio = statistics.median(e.loop_steps_per_s / e.replayed_steps_per_s for e in episodes)
     result = {
         "families": table, "failures": dict(failures.most_common()),
         "loop_vs_raw_median": round(ratio, 3),
+        "replayed_mj_step_per_s_median": round(statistics.median(e.replayed_steps_per_s for e in episodes)),
+        "replays_exact": f"{sum(e.replay_exact for e in episodes)}/{len(episodes)}",
+        "loop_vs_raw_from_initial_state_median": round(statistics.median(
+            e.loop_steps_per_s / e.raw_steps_per_s for e in episodes), 3),
         "loop_steps_per_s_median": round(statistics.median(e.loop_steps_per_s for e in episodes)),
         "raw_mj_step_per_s_median": round(statistics.median(e.raw_steps_per_s for e in episodes)),
         "raw_pooled_world_mj_step_per_s_median": round(statistics.median(e.pooled_raw_steps_per_s for e in episodes)),
         "scene_world_vs_pooled_step_time_median": round(statistics.median(
             e.pooled_raw_steps_per_s / e.raw_steps_per_s for e in episodes), 3),
         "median_s_per_episode": round(statistics.median(e.wall_s for e in episodes), 3),
-        "episodes_per_s_all_workers": round(len(episodes) / elapsed, 3),
-        "projected_hours_12000_scenes_with_demos": round(12000 / (len(episodes) / elapsed) / 3600, 2),
+        "bench_elapsed_s": round(elapsed, 1),  # includes the replays and raw-rate measurements
+        # scene generation plus demonstration, per episode, on `workers` parallel workers
+        "projected_hours_12000_scenes_with_demos": round(
+            12000 * statistics.fmean(e.generate_s + e.wall_s for e in episodes) / args.workers / 3600, 2),
         "workers": args.workers, "images": args.images, "seed": args.seed,
         "episodes": [asdict(e) for e in episodes if not e.success],
     }
