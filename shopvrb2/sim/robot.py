@@ -161,9 +161,7 @@ class Robot:
     def reset(self) -> None:
         """Forget the integral term and the last target, and restore the default grip force (after staging)."""
         self._integral[:] = 0.0
-        self._velocity[:] = 0.0
-        self._acceleration[:] = 0.0
-        self._leg_speed = 0.0
+        self._clear_motion()
         self.physics_steps = 0
         self.step_hook = None
         self.set_grip_force(self.limits.grip_force)
@@ -240,14 +238,13 @@ class Robot:
         """Move the grip site along a straight line to ``position`` (and ``rotation``), then settle there.
 
         The set-point follows a trapezoidal speed profile (``acceleration``, cruise at ``speed``; both default
-        to the limits') and the
-        controller is fed its velocity, so the hand tracks it closely. A ``via`` point (a corner of a path)
-        is passed at ``corner_speed`` (or ``end_speed``, if given) and counts as reached once the hand is
-        within ``via_tolerance``; the next motion starts from that speed. Any
-        other motion ends when the pose is within tolerance and the hand is still, or, after
-        ``settle_steps`` of settling, when the still hand is within ``near_tolerance``, its axis within
-        ``near_tilt`` whatever its heading (a pose that joint limits keep the arm from quite reaching). ``stop()`` (checked every control step) ends it
-        early; so does the ``budget`` of control steps.
+        to the limits') and the controller is fed its velocity, so the hand tracks it closely. A ``via``
+        point (a corner of a path) is passed at ``corner_speed`` (or ``end_speed``, if given) and counts as
+        reached once the hand is within ``via_tolerance``; the next motion starts from that speed. Any other
+        motion ends when the pose is within tolerance and the hand is still, or, after ``settle_steps`` of
+        settling, when the still hand is within ``near_tolerance`` and its axis within ``near_tilt``,
+        whatever its heading (a pose that joint limits keep the arm from quite reaching). ``stop()``
+        (checked every control step) ends it early; so does the ``budget`` of control steps.
         """
         lim = self.limits
         start_p, start_r = self.target_position.copy(), self.target_rotation.copy()
@@ -260,24 +257,22 @@ class Robot:
         if end_speed is None:
             end_speed = min(cruise, lim.corner_speed) if via else 0.0
         profile = speed_profile(length, min(cruise, self._leg_speed), cruise, acceleration or lim.acceleration, end_speed)
-        self._leg_speed = 0.0
         steps = 0
         direction = np.concatenate([(goal_p - start_p), axis * angle]) / max(length, 1e-12)
-        for s, v, acceleration in profile:
+        for s, v, rate in profile:
             if steps >= budget:
                 return self._end(False, False, steps)
             f = s / length
             self.target_position = start_p + f * (goal_p - start_p)
             self.target_rotation = _slerp_rotation(start_r, goal_r, f) if angle > 1e-6 else goal_r
             self._velocity[:] = direction * v
-            self._acceleration[:] = direction * acceleration
+            self._acceleration[:] = direction * rate
             self._run(1)
             steps += 1
             if stop is not None and stop():
                 self._freeze()
                 return self._end(False, True, steps)
-        self._velocity[:] = 0.0
-        self._acceleration[:] = 0.0
+        self._clear_motion()
         if via and profile:
             self._leg_speed = profile[-1][1]
         while steps < budget:
@@ -300,10 +295,14 @@ class Robot:
         return self._end(False, False, steps)
 
     def _end(self, reached: bool, stopped: bool, steps: int) -> MotionOutcome:
-        self._leg_speed = 0.0
+        self._clear_motion()
+        return MotionOutcome(reached, stopped, steps)
+
+    def _clear_motion(self) -> None:
+        """A set-point at rest: no feed-forward, and the next motion starts from standstill."""
         self._velocity[:] = 0.0
         self._acceleration[:] = 0.0
-        return MotionOutcome(reached, stopped, steps)
+        self._leg_speed = 0.0
 
     def _freeze(self) -> None:
         """Make the current position the target (after a stop)."""
