@@ -16,6 +16,7 @@ import numpy as np
 
 import shopvrb2  # noqa: F401  (headless GL, quiet robosuite)
 from shopvrb2.sim import OperationalSpaceController
+from shopvrb2.sim.robot import SUBSTEPS
 from shopvrb2.world.assembly import build_world
 from shopvrb2.world.staging import StagedObject, stage
 
@@ -30,9 +31,9 @@ def main() -> None:
                for k, m, c, x, y in (("soda_can", "metal", "red", 0.5, 0.15), ("bowl1", "glass", "transparent", 0.45, -0.15),
                                      ("mug2", "ceramic", "black", 0.62, 0.0), ("plate1", "ceramic", "white", 0.35, -0.25))]
     controller = OperationalSpaceController(world)
-    steps = 40 * 25  # 2 s of simulated time
+    steps = 40 * SUBSTEPS  # 2 s of simulated time
     results = {}
-    for recompute in (1, 2, 5):
+    for recompute in (1, 3, 5):  # torques at PHYSICS_HZ, 100 Hz (the default), 60 Hz
         raw, loop = [], []
         for _ in range(args.repeats):
             stage(world, data, objects)

@@ -43,7 +43,7 @@ class Material:
     friction: float
     # N/m, as a squeeze between the Panda's finger pads measures it (pad compliance included); realised as
     # the contact stiffness of the object's collision geoms. The range stops at 4e4 N/m because MuJoCo's
-    # soft contacts at a 2 ms step stay stable only up to about that stiffness on a 45 g glass.
+    # soft contacts stayed stable at a 2 ms step only up to about that stiffness on a 45 g glass.
     stiffness: float
 
 

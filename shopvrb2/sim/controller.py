@@ -13,10 +13,10 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from shopvrb2.world.assembly import World
+from shopvrb2.world.assembly import PHYSICS_HZ, World
 
-PHYSICS_HZ = 500
 CONTROL_HZ = 20
+TORQUE_EVERY = PHYSICS_HZ // 100  # physics steps per torque update: a 100 Hz torque loop
 
 
 @dataclass(frozen=True)
@@ -97,10 +97,10 @@ class OperationalSpaceController:
 
     def step(self, data: mujoco.MjData, target_position, target_rotation, *, start_position=None,
              target_velocity=None, target_acceleration=None, control_steps: int = 1,
-             recompute_every: int = 5) -> None:
+             recompute_every: int = TORQUE_EVERY) -> None:
         """Run ``control_steps`` steps of ``CONTROL_HZ`` towards the target, recomputing the torques every
-        ``recompute_every`` physics steps and holding them in between (5 → a 100 Hz torque loop, which keeps
-        the loop above 0.7 of raw ``mj_step`` throughput; bench/control_loop.py).
+        ``recompute_every`` physics steps and holding them in between (by default a 100 Hz torque loop, which
+        keeps the loop above 0.7 of raw ``mj_step`` throughput; bench/control_loop.py).
 
         With a ``start_position`` (where a moving set-point was when the control step began), the position
         is interpolated from it to ``target_position`` over the control step, so the set-point moves

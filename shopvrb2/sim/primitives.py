@@ -43,7 +43,10 @@ MIN_SPOT_CLEARANCE = 0.008
 FLAT_SUPPORT_HEIGHT = 0.035  # m: lower stack bases count as table surface for a free spot
 FLAT_SUPPORT_MARGIN = 0.015  # m: a footprint put on a flat support stays this far inside its outline (rims)
 WEIGH_SECONDS = 0.4  # the scale averages the wrist force this long
-PRESS_DEPTH = 0.003  # m the set-point goes below the landing point of a lowered object  # m between a placed footprint and its neighbours
+PRESS_DEPTH = 0.003  # m the set-point goes below the landing point of a lowered object
+# m below the table top that a lowered object is searched down to for contact: a bowl held by its rim
+# swings in the grasp, so its lowest point while descending is not where it hung when the search began
+SEARCH_DEPTH = 0.03
 BUDGET = {"move": 500, "approach": 300, "lift": 120, "lower": 200}
 TABLE_LO = np.array([TABLE_CENTER_X - TABLE_SIZE[0] / 2, -TABLE_SIZE[1] / 2])
 TABLE_HI = np.array([TABLE_CENTER_X + TABLE_SIZE[0] / 2, TABLE_SIZE[1] / 2])
@@ -308,12 +311,15 @@ def open_gripper(sim: Simulation, action: Action) -> PrimitiveResult:
     opening = None  # fully
     if grasp is not None:
         opening = grasp.opening if grasp.kind == "rim" else min(grasp.opening, sim.robot.opening() + RELEASE_GAP)
+    # an object that slipped to one finger (on landing) is let go of like a held one
+    released = held if held is not None else next(
+        (i for i in range(sim.count) if sim.contacts_of(i) & {FINGER_1, FINGER_2}), None)
     steps = sim.robot.actuate_gripper(False, opening=opening)
-    if held is not None:
+    if released is not None:
         for _ in range(CONTROL_HZ):
             sim.robot.hold(1)
             steps += 1
-            if sim.speed(held) < 0.005:
+            if sim.speed(released) < 0.005:
                 break
         eef = sim.robot.eef_pose()[0]  # back off vertically, so no finger keeps touching what was let go of
         outcome = sim.robot.move_to((eef[0], eef[1], min(MAX_HEIGHT, eef[2] + RETREAT)), None, budget=40,
@@ -357,7 +363,7 @@ def lower(sim: Simulation, action: Action) -> PrimitiveResult:
     if eef[2] > fast_z:
         _go(sim, (eef[0], eef[1], fast_z), None, budget, stop=landed, via=True, **CARRYING)
     if not landed():  # search for the support slowly, down to 1 cm below the table top
-        outcome = sim.robot.move_to((eef[0], eef[1], hang - 0.01), None, budget=budget.left,
+        outcome = sim.robot.move_to((eef[0], eef[1], hang - SEARCH_DEPTH), None, budget=budget.left,
                                     speed=sim.robot.limits.slow_speed, stop=landed)
         budget.spend(outcome.control_steps)
     if not landed():

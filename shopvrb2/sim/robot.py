@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from shopvrb2.sim.controller import CONTROL_HZ, PHYSICS_HZ, OperationalSpaceController
+from shopvrb2.sim.controller import CONTROL_HZ, PHYSICS_HZ, TORQUE_EVERY, OperationalSpaceController
 from shopvrb2.world.assembly import World
 
 SUBSTEPS = PHYSICS_HZ // CONTROL_HZ
@@ -319,8 +319,8 @@ class Robot:
                 return steps
         return budget
 
-    def still_reading(self, seconds: float, torque_every: int = 5) -> np.ndarray:
-        """Wrist force samples (N, world frame) at the physics rate (500 Hz, as a real F/T sensor streams),
+    def still_reading(self, seconds: float, torque_every: int = TORQUE_EVERY) -> np.ndarray:
+        """Wrist force samples (N, world frame) at the physics rate (``PHYSICS_HZ``, as a real F/T sensor streams),
         taken while holding still for ``seconds``; torques are recomputed every ``torque_every`` steps, as in
         the hot loop, so the motion is the same as :meth:`hold`'s."""
         samples = []

@@ -18,11 +18,13 @@ from shopvrb2.sim.robot import GRAVITY
 class ScaleNoise:
     """Wrist-scale errors. Defaults reproduce a real Panda's ±10 % over 0–200 g (CLIER paper).
 
-    ``sample_std_n``: white noise per force sample (N); ``offset_std_g``: a per-episode zero offset (g);
-    ``gain_std``: a per-episode relative gain error. Set all to 0 for an ideal scale.
+    ``sample_std_n``: white noise per force sample (N, one sample per physics step); ``offset_std_g``: a
+    per-episode zero offset (g); ``gain_std``: a per-episode relative gain error. Set all to 0 for an ideal
+    scale. The default, 0.077 N at 300 Hz, is the noise density of 0.1 N at 500 Hz: a 0.4 s reading keeps
+    σ ≈ 0.7 g.
     """
 
-    sample_std_n: float = 0.1
+    sample_std_n: float = 0.077
     offset_std_g: float = 1.5
     gain_std: float = 0.01
 

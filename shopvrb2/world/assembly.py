@@ -28,6 +28,9 @@ TABLE_SIZE = (0.9, 1.0, 0.05)  # x, y, thickness; the robot stands on the table,
 TABLE_CENTER_X = 0.35
 VISUAL_GROUP, COLLISION_GROUP, HIDDEN_GROUP = 1, 0, 5  # robosuite counts only group 0 for inertia
 DEFAULT_COPIES = 2
+# 300 Hz (3.3 ms) steps an episode in 0.6 of the 500 Hz steps at the same success (docs/performance.md);
+# at 200 Hz the stiffest finger contacts lose their grasps
+PHYSICS_HZ = 300
 #: Arm joint angles at rest: the gripper points down 0.43 m above the table at x = 0.37 (MuBlE: link7 ≈ 0.44 m up).
 HOME_ARM = (0.0, -0.6, 0.0, -2.4, 0.0, 1.8, 0.785)
 
@@ -195,7 +198,8 @@ def _shape(dataset: str, key: str, size: str) -> ShapeModel:
 
 
 def _finish_spec(spec: mujoco.MjSpec, width: int, height: int, msaa: int, camera_pose: CameraPose) -> None:
-    """Offscreen buffer, materials, the scene camera and the key light."""
+    """The physics step, offscreen buffer, materials, the scene camera and the key light."""
+    spec.option.timestep = 1.0 / PHYSICS_HZ
     spec.visual.global_.offwidth = max(width, 640)
     spec.visual.global_.offheight = max(height, 480)
     spec.visual.quality.offsamples = msaa

@@ -18,7 +18,7 @@ from shopvrb2.world.assembly import HIDDEN_GROUP, VISUAL_GROUP, World, yaw_quat
 
 CONTACT_SOLIMP = (0.95, 0.95, 0.001, 0.5, 2.0)  # constant impedance: a linear contact spring
 CONTACT_DAMPING_RATIO = 1.0
-MAX_CONTACT_K = 7.0e4  # 1/s²: K·dt² ≈ 0.28, the stiffest contact that stays stable at the 2 ms step
+MAX_CONTACT_K = 2.5e4  # 1/s²: the stiffest contact spring, K·dt² ≈ 0.28 at the 3.3 ms step (a 57 g glass at 4e4 chattered in a bowl)
 FINGER_EFFECTIVE_MASS = 1.1  # kg along the closing axis: the finger body (0.1) plus its joint armature (1.0)
 
 
