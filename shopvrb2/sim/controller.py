@@ -19,6 +19,14 @@ CONTROL_HZ = 20
 TORQUE_EVERY = PHYSICS_HZ // 100  # physics steps per torque update: a 100 Hz torque loop
 
 
+def _block(indices) -> slice | np.ndarray:
+    """``indices`` as a slice if they are one contiguous ascending block, else as an index array."""
+    indices = np.asarray(indices)
+    if len(indices) and np.array_equal(indices, np.arange(indices[0], indices[0] + len(indices))):
+        return slice(int(indices[0]), int(indices[0]) + len(indices))
+    return indices
+
+
 @dataclass(frozen=True)
 class OSCGains:
     """Task-space stiffness (N/m, N·m/rad), damping ratio, and null-space posture stiffness."""
@@ -36,9 +44,10 @@ class OperationalSpaceController:
         model = world.model
         self.world, self.model, self.gains = world, model, gains
         self.site = model.site(site).id
-        self.dofs = np.asarray(world.arm_dofs)
-        self.qpos = np.asarray(world.arm_qpos)
-        self.actuators = np.asarray(world.arm_actuators)
+        # contiguous blocks index as slices: views instead of fancy-indexed copies in the hot loop
+        self.dofs, self.qpos, self.actuators = (_block(world.arm_dofs), _block(world.arm_qpos),
+                                                _block(world.arm_actuators))
+        self._arm_columns = np.asarray(world.arm_dofs)  # Jacobian columns, gathered as a contiguous copy
         self.low, self.high = model.actuator_ctrlrange[self.actuators].T
         self.posture = np.asarray(world.home_arm, dtype=np.float64)
         self._jac = np.zeros((6, model.nv))
@@ -49,6 +58,7 @@ class OperationalSpaceController:
         self._kp = np.array([gains.kp_position] * 3 + [gains.kp_orientation] * 3)
         self._kd = 2.0 * np.sqrt(self._kp) * gains.damping_ratio
         self._kd_null = 2.0 * np.sqrt(gains.kp_null)
+        self._diagonal = np.diag_indices(6)
 
     def site_pose(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """(position, 3×3 rotation) of the controlled site."""
@@ -75,10 +85,11 @@ class OperationalSpaceController:
         error[3], error[4], error[5] = 0.5 * (s[2, 1] - s[1, 2]), 0.5 * (s[0, 2] - s[2, 0]), 0.5 * (s[1, 0] - s[0, 1])
         mujoco.mj_solveM(model, data, self._minv_jt, jac)  # rows: (M⁻¹ Jᵀ)ᵀ
         lambda_inv = jac @ self._minv_jt.T
-        lambda_inv[np.diag_indices(6)] += 1e-6
+        lambda_inv[self._diagonal] += 1e-6
         mujoco.mju_cholFactor(lambda_inv, 0.0)
         qvel = data.qvel[self.dofs]
-        velocity_error = jac[:, self.dofs] @ qvel
+        jac_arm = jac[:, self._arm_columns]
+        velocity_error = jac_arm @ qvel
         if target_velocity is not None:
             velocity_error -= target_velocity
         force = self._kp * error - self._kd * velocity_error
@@ -91,9 +102,8 @@ class OperationalSpaceController:
         mujoco.mj_mulM(model, data, self._tau0, self._full)
         mujoco.mj_solveM(model, data, self._full[None, :], self._tau0[None, :])
         mujoco.mju_cholSolve(self._null_wrench, lambda_inv, jac @ self._full)
-        jac_arm_t = jac[:, self.dofs].T
-        tau = jac_arm_t @ (self._wrench - self._null_wrench) + self._tau0[self.dofs] + data.qfrc_bias[self.dofs]
-        return np.clip(tau, self.low, self.high)
+        tau = jac_arm.T @ (self._wrench - self._null_wrench) + self._tau0[self.dofs] + data.qfrc_bias[self.dofs]
+        return np.minimum(np.maximum(tau, self.low), self.high)  # np.clip, without its overhead
 
     def step(self, data: mujoco.MjData, target_position, target_rotation, *, start_position=None,
              target_velocity=None, target_acceleration=None, control_steps: int = 1,
