@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 from dataclasses import dataclass, field
 
+import mujoco
 import numpy as np
 
 from shopvrb2.generators import oracle
@@ -61,15 +62,16 @@ class KeyframeCamera:
         """The current state's RGB image."""
         return self.renderer.rgb_depth(self.sim.render_data())[0]
 
-    def frames(self) -> tuple[bytes, bytes]:
-        """RGB and depth (16-bit, millimetres) of the current state as PNG bytes."""
-        rgb, depth = self.renderer.rgb_depth(self.sim.render_data())
+    def frames(self, data: mujoco.MjData | None = None) -> tuple[bytes, bytes]:
+        """RGB and depth (16-bit, millimetres) of the current state (or of the mirrored ``data``) as PNG bytes."""
+        rgb, depth = self.renderer.rgb_depth(self.sim.render_data() if data is None else data)
         return encode_png(rgb, self.compression), encode_png(depth_millimetres(depth), self.compression)
 
     def observe(self, scene_id: str, step: int):
         sim = self.sim
-        rgb, depth = self.frames()
-        instance = self.renderer.instances_of(self.renderer.geom_ids(sim.render_data()))
+        data = sim.render_data()  # mirrored once for both passes
+        rgb, depth = self.frames(data)
+        instance = self.renderer.instances_of(self.renderer.geom_ids(data))
         name = f"{scene_id}_{step:03d}"
         return (EncodedImage(bytes=rgb, path=f"{name}.png"), EncodedImage(bytes=depth, path=f"{name}_depth.png"),
                 [encode_rle(instance == slot) for slot in sim.render_slots])

@@ -306,14 +306,15 @@ def open_gripper(sim: Simulation, action: Action) -> PrimitiveResult:
     """Open the fingers, wait for a released object to come to rest and back off upwards. A rim grasp opens
     only to its pre-shape width: opened fully, the finger inside a narrow vessel would push its far wall; a
     side grasp opens by ``RELEASE_GAP``, which clears the object sooner than opening fully."""
-    held = sim.held_object()
+    pairs = sim.touching()
+    held = sim.held_object(pairs)
     grasp = sim.grasps.get(held) if held is not None else None
     opening = None  # fully
     if grasp is not None:
         opening = grasp.opening if grasp.kind == "rim" else min(grasp.opening, sim.robot.opening() + RELEASE_GAP)
     # an object that slipped to one finger (on landing) is let go of like a held one
     released = held if held is not None else next(
-        (i for i in range(sim.count) if sim.contacts_of(i) & {FINGER_1, FINGER_2}), None)
+        (i for i in range(sim.count) if sim.contacts_of(i, pairs) & {FINGER_1, FINGER_2}), None)
     steps = sim.robot.actuate_gripper(False, opening=opening)
     if released is not None:
         for _ in range(CONTROL_HZ):
@@ -362,7 +363,7 @@ def lower(sim: Simulation, action: Action) -> PrimitiveResult:
     fast_z = support + hang + 0.02
     if eef[2] > fast_z:
         _go(sim, (eef[0], eef[1], fast_z), None, budget, stop=landed, via=True, **CARRYING)
-    if not landed():  # search for the support slowly, down to 1 cm below the table top
+    if not landed():  # search for the support slowly, down to SEARCH_DEPTH below the table top
         outcome = sim.robot.move_to((eef[0], eef[1], hang - SEARCH_DEPTH), None, budget=budget.left,
                                     speed=sim.robot.limits.slow_speed, stop=landed)
         budget.spend(outcome.control_steps)
