@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from shopvrb2.catalog import OBJECT_SETS
@@ -57,6 +59,10 @@ class GenerateConfig(BaseModel):
     private_splits: tuple[str, ...] = Field(("test",), description="splits whose ground truth goes to private/")
     sequences: bool = Field(True, description="run the oracle on every scene and write its demonstration keyframes")
     keyframe_size: tuple[int, int] = Field((320, 240), description="width, height of the keyframe images")
+    keyframe_format: Literal["jpeg", "png"] = Field(
+        "jpeg", description="keyframe RGB encoding: JPEG (about 10 ms less per keyframe, a quarter of the bytes) or "
+                            "lossless PNG; depth is always 16-bit PNG and masks COCO RLE")
+    keyframe_jpeg_quality: int = Field(95, ge=50, le=100)
     scene: SceneSettings = SceneSettings()
 
     @model_validator(mode="after")

@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 
 from shopvrb2.generators import oracle
-from shopvrb2.generators.scenes import depth_millimetres, encode_png, encode_rle
+from shopvrb2.generators.scenes import depth_millimetres, encode_jpeg, encode_png, encode_rle
 from shopvrb2.programs import Status, execute
 from shopvrb2.records import Action, EncodedImage, Keyframe, PrimitiveResult, Scene
 from shopvrb2.render import SceneRenderer
@@ -52,10 +52,14 @@ class Demonstration:
 
 
 class KeyframeCamera:
-    """Renders keyframe observations: RGB, depth and instance masks (PNG / COCO RLE)."""
+    """Renders keyframe observations: RGB (PNG, or JPEG with ``rgb_format="jpeg"``), depth (16-bit PNG) and
+    instance masks (COCO RLE)."""
 
-    def __init__(self, sim: Simulation, width: int, height: int, png_compression: int = 1) -> None:
-        self.sim, self.compression = sim, png_compression
+    def __init__(self, sim: Simulation, width: int, height: int, png_compression: int = 1,
+                 rgb_format: str = "png", jpeg_quality: int = 95) -> None:
+        if rgb_format not in ("png", "jpeg"):
+            raise ValueError(f"unknown keyframe RGB format {rgb_format!r}: use 'png' or 'jpeg'")
+        self.sim, self.compression, self.rgb_format, self.jpeg_quality = sim, png_compression, rgb_format, jpeg_quality
         self.renderer = SceneRenderer(sim.pool, width, height)
 
     def rgb(self) -> np.ndarray:
@@ -63,9 +67,10 @@ class KeyframeCamera:
         return self.renderer.rgb_depth(self.sim.render_data())[0]
 
     def frames(self, data: mujoco.MjData | None = None) -> tuple[bytes, bytes]:
-        """RGB and depth (16-bit, millimetres) of the current state (or of the mirrored ``data``) as PNG bytes."""
+        """Encoded RGB and depth (16-bit PNG, millimetres) of the current state (or of the mirrored ``data``)."""
         rgb, depth = self.renderer.rgb_depth(self.sim.render_data() if data is None else data)
-        return encode_png(rgb, self.compression), encode_png(depth_millimetres(depth), self.compression)
+        rgb_bytes = encode_jpeg(rgb, self.jpeg_quality) if self.rgb_format == "jpeg" else encode_png(rgb, self.compression)
+        return rgb_bytes, encode_png(depth_millimetres(depth), self.compression)
 
     def observe(self, scene_id: str, step: int):
         sim = self.sim
@@ -73,7 +78,8 @@ class KeyframeCamera:
         rgb, depth = self.frames(data)
         instance = self.renderer.instances_of(self.renderer.geom_ids(data))
         name = f"{scene_id}_{step:03d}"
-        return (EncodedImage(bytes=rgb, path=f"{name}.png"), EncodedImage(bytes=depth, path=f"{name}_depth.png"),
+        suffix = "jpg" if self.rgb_format == "jpeg" else "png"
+        return (EncodedImage(bytes=rgb, path=f"{name}.{suffix}"), EncodedImage(bytes=depth, path=f"{name}_depth.png"),
                 [encode_rle(instance == slot) for slot in sim.render_slots])
 
     def close(self) -> None:

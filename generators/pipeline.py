@@ -129,12 +129,14 @@ def _generator(dataset: str, settings: SceneSettings):
 
 
 @lru_cache(maxsize=2)
-def _demonstrator(dataset: str, settings: SceneSettings, keyframe_size: tuple[int, int]):
+def _demonstrator(dataset: str, settings: SceneSettings, keyframe_size: tuple[int, int], rgb_format: str,
+                  jpeg_quality: int):
     from shopvrb2.generators.demonstrations import KeyframeCamera
     from shopvrb2.sim.simulation import Simulation
 
     sim = Simulation(_generator(dataset, settings).world)
-    return sim, KeyframeCamera(sim, *keyframe_size, png_compression=settings.png_compression)
+    return sim, KeyframeCamera(sim, *keyframe_size, png_compression=settings.png_compression, rgb_format=rgb_format,
+                               jpeg_quality=jpeg_quality)
 
 
 def episode_seed(dataset_seed: int, index: int) -> int:
@@ -145,7 +147,9 @@ def episode_seed(dataset_seed: int, index: int) -> int:
 def _write_demonstrations(task: ShardTask, scenes: list[Scene]) -> list[str]:
     from shopvrb2.generators.demonstrations import demonstrate
 
-    sim, camera = _demonstrator(task.config.dataset, task.config.scene, task.config.keyframe_size)
+    config = task.config
+    sim, camera = _demonstrator(config.dataset, config.scene, config.keyframe_size, config.keyframe_format,
+                                config.keyframe_jpeg_quality)
     demos = [demonstrate(sim, s, episode_seed(task.config.seed, s.index), camera) for s in scenes]
     write_shard(task.sequence_path, [k for d in demos for k in d.keyframes], Keyframe)
     return [d.outcome for d in demos]

@@ -58,6 +58,13 @@ def encode_png(image: np.ndarray, compression: int) -> bytes:
     return buf.tobytes()
 
 
+def encode_jpeg(rgb: np.ndarray, quality: int) -> bytes:
+    """JPEG bytes (baseline, 4:2:0) of an RGB uint8 image."""
+    ok, buf = cv2.imencode(".jpg", rgb[:, :, ::-1], [cv2.IMWRITE_JPEG_QUALITY, quality])
+    assert ok, "JPEG encoding failed"
+    return buf.tobytes()
+
+
 class SceneGenerator:
     """Makes scene records for one dataset and settings; holds the world and renderer of this process."""
 

@@ -94,6 +94,7 @@ def generate(
     executor: Annotated[str, typer.Option(help="Where work runs: local (process pool) or ray.")] = "local",
     families: Annotated[str, typer.Option(help="Task families: all (the 10 of Table I), +stiffness (adds the stiffness extension), or a comma list of names.")] = "all",
     sequences: Annotated[bool, typer.Option(help="Run the oracle on every scene and write its demonstration keyframes (sequences/).")] = True,
+    keyframe_format: Annotated[str, typer.Option(help="Keyframe RGB encoding: jpeg (quality 95) or png (lossless; slower, 4x the bytes). Depth is always 16-bit PNG.")] = "jpeg",
 ) -> None:
     """Generate scenes (sample, place, settle in MuJoCo, render RGB-D + masks) into Parquet splits."""
     from shopvrb2.catalog import OBJECT_SETS
@@ -106,6 +107,7 @@ def generate(
         dataset=dataset, scenes=DEFAULT_SCENES[dataset] if scenes is None else scenes, seed=seed,
         split_ratios=_parse_ratios(split_ratios) if split_ratios else DEFAULT_SPLIT_RATIOS[dataset],
         shard_size=shard_size, families=families, scene=SceneSettings(width=width, height=height), sequences=sequences,
+        keyframe_format=keyframe_format,
     )
     n_workers = _workers(workers)
     out = out or Path("shopvrb2-data") / dataset

@@ -1,6 +1,6 @@
 """MuBlE ``sequence.json`` export of the oracle demonstrations (reference: muble-data-generation.md §3.3).
 
-One folder per episode, ``<scene id>/sequence.json`` beside ``frame_0000.png, …``. MuBlE conventions: robot
+One folder per episode, ``<scene id>/sequence.json`` beside ``frame_0000.jpg, …`` (``.png`` for PNG keyframes). MuBlE conventions: robot
 and object orientations are **xyzw**; ``gripper_action`` runs from −1 (open) to +1 (closed); ``action`` is
 ``[primitive, target]`` with MuBlE's primitive names where one exists (``approach_grasp``, ``grasp``,
 ``release``, ``pick_up``, ``put_down``; ``weigh`` and ``squeeze`` keep their names). Objects carry the
@@ -70,7 +70,12 @@ def sequence_to_muble(scene: Scene, keyframes: list[Keyframe], outcome: str | No
         observations_gt.append(_step(scene, k, reading, gt=True))
     return {"info": {"image_filename": scene.image.path, "instruction": scene.instruction, "task": task},
             "observations": observations, "observations_gt": observations_gt,
-            "image_paths": [f"./{scene.scene_id}/frame_{k.step:04d}.png" for k in keyframes], "result": outcome}
+            "image_paths": [f"./{scene.scene_id}/{_frame_name(k)}" for k in keyframes], "result": outcome}
+
+
+def _frame_name(keyframe: Keyframe) -> str:
+    """``frame_0007.jpg``: the step, with the keyframe image's own extension."""
+    return f"frame_{keyframe.step:04d}{Path(keyframe.image.path).suffix or '.png'}"
 
 
 def export_sequences(scenes: list[Scene], episodes: dict[str, list[Keyframe]], out: Path) -> int:
@@ -83,7 +88,7 @@ def export_sequences(scenes: list[Scene], episodes: dict[str, list[Keyframe]], o
         folder = Path(out) / scene.scene_id
         for k in keyframes:
             if k.image.bytes:
-                atomic_write_bytes(folder / f"frame_{k.step:04d}.png", k.image.bytes)
+                atomic_write_bytes(folder / _frame_name(k), k.image.bytes)
         doc = sequence_to_muble(scene, keyframes)
         atomic_write_text(folder / "sequence.json", json.dumps(doc, indent=1, default=_json_default) + "\n")
         written += 1

@@ -67,7 +67,8 @@ def test_generated_sequences_are_linked_to_their_scenes(small_dataset):
     assert set(episodes) == set(scenes)
     for scene_id, keyframes in episodes.items():
         assert [k.step for k in keyframes] == list(range(len(keyframes)))
-        assert keyframes[0].image.bytes[:4] == b"\x89PNG" and len(keyframes[0].masks) == len(scenes[scene_id].objects)
+        assert keyframes[0].image.bytes[:3] == b"\xff\xd8\xff" and keyframes[0].image.path.endswith(".jpg")
+        assert keyframes[0].depth.bytes[:4] == b"\x89PNG" and len(keyframes[0].masks) == len(scenes[scene_id].objects)
 
 
 def test_gym_env_passes_check_env(generator):
@@ -93,5 +94,6 @@ def test_demonstrations_export_as_muble_sequence_json(small_dataset, tmp_path):
     assert len(doc["observations"]) == len(doc["observations_gt"]) == len(doc["image_paths"]) == len(steps)
     assert doc["observations"][0]["robot"]["action"] == ["START", None]
     assert len(doc["observations"][0]["objects"][0]["bbox"]) == 8
-    assert (folder / "frame_0000.png").read_bytes()[:4] == b"\x89PNG"
+    assert doc["image_paths"][0] == f"./{scene.scene_id}/frame_0000.jpg"
+    assert (folder / "frame_0000.jpg").read_bytes()[:3] == b"\xff\xd8\xff"  # JPEG keyframes by default
     assert doc["info"]["instruction"] == scene.instruction
