@@ -71,7 +71,7 @@ class World:
     model: mujoco.MjModel
     slots: list[Slot]
     slots_by_variant: dict[tuple[str, str], list[int]]
-    materials: dict[tuple[str, str], int]
+    materials: dict[tuple[str, str], int]  # (material, colour) → material id; empty in a physics-only world
     camera: int
     camera_pose: CameraPose
     robot_geoms: np.ndarray
@@ -197,15 +197,18 @@ def _shape(dataset: str, key: str, size: str) -> ShapeModel:
     return object_set.shape_of(object_set.by_key[key], size)
 
 
-def _finish_spec(spec: mujoco.MjSpec, width: int, height: int, msaa: int, camera_pose: CameraPose) -> None:
-    """The physics step, offscreen buffer, materials, the scene camera and the key light."""
+def _finish_spec(spec: mujoco.MjSpec, width: int, height: int, msaa: int, camera_pose: CameraPose,
+                 materials: bool = True) -> None:
+    """The physics step, offscreen buffer, the object materials (unless not ``materials``: a world that is
+    never rendered), the scene camera and the key light."""
     spec.option.timestep = 1.0 / PHYSICS_HZ
     spec.visual.global_.offwidth = max(width, 640)
     spec.visual.global_.offheight = max(height, 480)
     spec.visual.quality.offsamples = msaa
     spec.visual.map.znear = 0.01
     spec.visual.map.zfar = 20.0
-    _add_materials(spec)
+    if materials:
+        _add_materials(spec)
     spec.worldbody.add_camera(name="scene", pos=list(camera_pose.position),
                               quat=list(_look_at_quat(camera_pose.position, camera_pose.target)),
                               fovy=camera_pose.fovy_deg)
@@ -231,7 +234,7 @@ def _add_bodies(spec: mujoco.MjSpec, object_set: ObjectSet, variants, *, visuals
 
 @lru_cache(maxsize=4)
 def build_world(dataset: str = "shop-vrb2", copies: int = DEFAULT_COPIES, width: int = 640, height: int = 480,
-                msaa: int = 0, camera_pose: CameraPose = CameraPose(), robot_detail: float = 0.2) -> World:
+                msaa: int = 0, camera_pose: CameraPose = CameraPose(), robot_detail: float = 0.1) -> World:
     """Build (once per process and settings) the pooled world of an object set: the one that scenes are
     generated and rendered in.
 
@@ -255,10 +258,15 @@ def build_world(dataset: str = "shop-vrb2", copies: int = DEFAULT_COPIES, width:
 
 @lru_cache(maxsize=1)
 def _physics_robot_spec() -> mujoco.MjSpec:
-    """robosuite's Panda and table without any visual geometry (compiles in milliseconds)."""
+    """robosuite's Panda and table without any visual geometry, materials or textures (compiles in about
+    3 ms; decoding the arena's textures alone took 14)."""
     spec = _robosuite_spec()
     for geom in [g for g in spec.geoms if g.group == VISUAL_GROUP]:
         spec.delete(geom)
+    for geom in spec.geoms:
+        geom.material = ""
+    for element in [*spec.materials, *spec.textures]:
+        spec.delete(element)
     used = {g.meshname for g in spec.geoms}
     for mesh in [m for m in spec.meshes if m.name not in used]:
         spec.delete(mesh)
@@ -269,11 +277,11 @@ def _physics_robot_spec() -> mujoco.MjSpec:
 def build_scene_world(dataset: str, variants: tuple[tuple[str, str], ...]) -> World:
     """A physics-only world holding exactly ``variants`` ((object key, size), in scene order) beside the
     robot: no visual geometry, no parked bodies, so each ``mj_step`` costs about half as much as in the
-    pooled world (docs/performance.md). Compiles in about 30 ms; render its states in the pooled world
+    pooled world (docs/performance.md). Compiles in about 6 ms; render its states in the pooled world
     (:meth:`shopvrb2.sim.simulation.Simulation.render_data`)."""
     object_set = get_object_set(dataset)
     spec = _physics_robot_spec().copy()
-    _finish_spec(spec, 640, 480, 0, CameraPose())
+    _finish_spec(spec, 640, 480, 0, CameraPose(), materials=False)
     names = _add_bodies(spec, object_set, [(object_set.by_key[key], size) for key, size in variants], visuals=False)
     return _index_world(object_set, spec.compile(), names, CameraPose())
 
@@ -300,7 +308,7 @@ def _index_world(object_set, model, names, camera_pose) -> World:
     table_geoms = _geoms_of_body(model, table)
     arm_joints = [model.joint(f"robot0_joint{k}").id for k in range(1, 8)]
     finger_joints = [model.joint(n).id for n in ("gripper0_finger_joint1", "gripper0_finger_joint2")]
-    materials = {(m, c): model.material(f"mat_{m}_{c}").id for m in MATERIALS for c in COLOURS}
+    materials = {(m, c): model.material(f"mat_{m}_{c}").id for m in MATERIALS for c in COLOURS} if model.nmat else {}
     # finger 1 opens towards its upper limit, finger 2 towards its lower one
     gripper_open = np.array([model.jnt_range[finger_joints[0]][1], model.jnt_range[finger_joints[1]][0]])
     return World(

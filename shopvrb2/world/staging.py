@@ -56,8 +56,8 @@ def stage(world: World, data: mujoco.MjData, objects: list[StagedObject]) -> Non
     for obj in objects:
         slot = world.slots[obj.slot]
         _set_active(world, obj.slot, True)
-        material = world.materials[(obj.material, obj.colour)]
-        model.geom_matid[slot.visual_geoms[slot.tinted]] = material
+        if len(slot.visual_geoms):  # a physics-only world has neither visual geoms nor materials
+            model.geom_matid[slot.visual_geoms[slot.tinted]] = world.materials[(obj.material, obj.colour)]
         model.geom_friction[slot.collision_geoms, 0] = MATERIALS[obj.material].friction
         model.geom_solref[slot.collision_geoms] = contact_solref(obj.stiffness or MATERIALS[obj.material].stiffness, obj.mass)
         model.geom_solimp[slot.collision_geoms] = CONTACT_SOLIMP
