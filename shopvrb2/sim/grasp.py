@@ -65,21 +65,26 @@ def _candidates(grasp: GraspGeometry, position: np.ndarray, yaw: float, full_ope
         yield point, heading, opening
 
 
-def box_distance(point: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
-    """Distance from a 2-D point to an axis-aligned rectangle (0 inside)."""
-    return float(np.linalg.norm(np.maximum(0.0, np.maximum(lo - point, point - hi))))
+def box_distances(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Distances from 2-D points (shape (..., 2)) to an axis-aligned rectangle (0 inside)."""
+    gap = np.maximum(0.0, np.maximum(lo - points, points - hi))
+    return np.sqrt(gap[..., 0] * gap[..., 0] + gap[..., 1] * gap[..., 1])
 
 
-def hand_outline(point: np.ndarray, axis: np.ndarray, across: np.ndarray) -> list[np.ndarray]:
-    """Corners and edge midpoints of the hand's footprint at a grasp point."""
-    return [point + a * axis * HAND_HALF_LENGTH + c * across * HAND_HALF_WIDTH
-            for a in (-1.0, 0.0, 1.0) for c in (-1.0, 0.0, 1.0) if (a, c) != (0.0, 0.0)]
+_OUTLINE = [(a, c) for a in (-1.0, 0.0, 1.0) for c in (-1.0, 0.0, 1.0) if (a, c) != (0.0, 0.0)]
 
 
-def _forearm_line(point: np.ndarray) -> list[np.ndarray]:
-    """Points of the forearm's footprint: from the grasp point back towards the robot base."""
+def hand_outline(points: np.ndarray, axis: np.ndarray, across: np.ndarray) -> np.ndarray:
+    """Corners and edge midpoints (..., 8, 2) of the hand's footprint at grasp points (..., 2)."""
+    along = np.array([a * axis * HAND_HALF_LENGTH for a, _ in _OUTLINE])
+    side = np.array([c * across * HAND_HALF_WIDTH for _, c in _OUTLINE])
+    return np.asarray(points)[..., None, :] + along + side
+
+
+def _forearm_line(point: np.ndarray) -> np.ndarray:
+    """Points (4, 2) of the forearm's footprint: from the grasp point back towards the robot base."""
     back = -point / max(float(np.linalg.norm(point)), 1e-9)
-    return [point + back * d for d in np.linspace(0.05, FOREARM_REACH, 4)]
+    return point + back * np.linspace(0.05, FOREARM_REACH, 4)[:, None]
 
 
 def plan_grasp(grasp: GraspGeometry, position: np.ndarray, yaw: float,
@@ -94,24 +99,26 @@ def plan_grasp(grasp: GraspGeometry, position: np.ndarray, yaw: float,
     go to the heading that turns the wrist least."""
     best, best_key = None, None
     grip_z = position[2] + grasp.grip_z
+    lows, highs = (np.array([o[k] for o in obstacles], dtype=np.float64).reshape(-1, 2) for k in (0, 1))
+    tops = np.array([o[2] for o in obstacles], dtype=np.float64)
+    over_hand, over_forearm = tops > grip_z + HAND_BOTTOM, tops > grip_z + FOREARM_BOTTOM
+    table_lo, table_hi = table_bounds
     for point, heading, opening in _candidates(grasp, position, yaw, full_opening):
         reference = reference_yaw(point)
         heading = _wrap_half_turn(heading, reference)
         axis = np.array([math.cos(heading), math.sin(heading)])
         across = np.array([-axis[1], axis[0]])
-        clearance = math.inf
-        for lo, hi, top in obstacles:
-            if top > grip_z + HAND_BOTTOM:
-                clearance = min(clearance, *(box_distance(c, lo, hi) for c in hand_outline(point, axis, across)))
-            if top > grip_z + FOREARM_BOTTOM:
-                clearance = min(clearance, *(box_distance(c, lo, hi) - FOREARM_RADIUS for c in _forearm_line(point)))
-        for sign in (-1.0, 1.0):
-            pad = point + sign * axis * (opening / 2 + PAD_HALF_THICKNESS)
-            corners = [pad + c * across * PAD_HALF_WIDTH for c in (-1.0, 1.0)]
-            for lo, hi, _top in obstacles:
-                clearance = min(clearance, *(box_distance(c, lo, hi) for c in corners))
-            lo, hi = table_bounds
-            clearance = min(clearance, *(float(np.min(np.concatenate([c - lo, hi - c]))) for c in corners))
+        pads = np.array([point + sign * axis * (opening / 2 + PAD_HALF_THICKNESS) + c * across * PAD_HALF_WIDTH
+                         for sign in (-1.0, 1.0) for c in (-1.0, 1.0)])
+        distances = [np.concatenate([pads - table_lo, table_hi - pads], axis=1)]  # to the table edge
+        if len(obstacles):
+            distances.append(box_distances(pads[:, None], lows, highs))
+            if over_hand.any():
+                distances.append(box_distances(hand_outline(point, axis, across)[:, None], lows[over_hand], highs[over_hand]))
+            if over_forearm.any():
+                distances.append(box_distances(_forearm_line(point)[:, None], lows[over_forearm], highs[over_forearm])
+                                 - FOREARM_RADIUS)
+        clearance = float(min(d.min() for d in distances))
         reachable = reach[0] <= float(np.hypot(*point)) <= reach[1]
         fresh = all(abs(math.remainder(heading - a, math.pi)) > AVOID_ANGLE for a in avoid)
         key = (fresh, reachable, round(min(clearance, 0.05), 3), -abs(heading - reference))

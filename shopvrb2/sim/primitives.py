@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from shopvrb2.records import Action, PrimitiveResult
-from shopvrb2.sim.grasp import HAND_BOTTOM, box_distance, hand_outline, plan_grasp
+from shopvrb2.sim.grasp import HAND_BOTTOM, box_distances, hand_outline, plan_grasp
 from shopvrb2.sim.robot import CONTROL_HZ, gripper_down
 from shopvrb2.sim.sensors import stiffness_from_squeeze
 from shopvrb2.sim.simulation import FINGER_1, FINGER_2, ROBOT, Simulation
@@ -126,9 +126,11 @@ def _still_held(sim: Simulation, held: int | None) -> bool:
     return held is None or sim.held_object() == held
 
 
-def _rect_gap(lo_a: np.ndarray, hi_a: np.ndarray, lo_b: np.ndarray, hi_b: np.ndarray) -> float:
-    """Distance between two axis-aligned rectangles (0 when they overlap)."""
-    return float(np.linalg.norm(np.maximum(0.0, np.maximum(lo_a - hi_b, lo_b - hi_a))))
+def _rect_gaps(lo_a: np.ndarray, hi_a: np.ndarray, lo_b: np.ndarray, hi_b: np.ndarray) -> np.ndarray:
+    """Distances between axis-aligned rectangles ``lo_a``..``hi_a`` (shape (N, 2)) and one other (0 where
+    they overlap)."""
+    gap = np.maximum(0.0, np.maximum(lo_a - hi_b, lo_b - hi_a))
+    return np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1])
 
 
 def _flat_support(sim: Simulation, i: int) -> bool:
@@ -148,25 +150,29 @@ class _Flat:
         self.outer = extent / 2
         self.half = self.outer - FLAT_SUPPORT_MARGIN
 
-    def holds(self, lo: np.ndarray, hi: np.ndarray, radius: float | None = None) -> bool:
-        """Whether the footprint box ``lo``..``hi`` (the circle of ``radius`` inscribed in it, for a round
-        object) lies wholly on the support, clear of its rim."""
-        if radius is not None:
-            centre = (lo + hi) / 2 - self.center
-            if self.round:
-                return bool(np.linalg.norm(centre) + radius <= self.half[0])
-            return bool(np.all(np.abs(self.rotation @ centre) + radius <= self.half))
-        corners = np.array([[x, y] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])]) - self.center
-        if self.round:
-            return bool(np.all(np.linalg.norm(corners, axis=1) <= self.half[0]))
-        return bool(np.all(np.abs(corners @ self.rotation.T) <= self.half))
+    def _local(self, points: np.ndarray) -> np.ndarray:
+        return (points - self.center) @ self.rotation.T
 
-    def clearance(self, centre: np.ndarray, radius: float) -> float:
-        """Distance from a circle (a footprint, or the circle around one) to the support's own outline."""
-        local = self.rotation @ (centre - self.center)
+    def holds(self, lo: np.ndarray, hi: np.ndarray, radius: float | None = None) -> np.ndarray:
+        """Whether each footprint box ``lo``..``hi`` (rows of (N, 2) arrays; the circle of ``radius`` inscribed
+        in it, for a round object) lies wholly on the support, clear of its rim."""
+        if radius is not None:
+            centre = (lo + hi) / 2
+            if self.round:
+                return np.linalg.norm(centre - self.center, axis=1) + radius <= self.half[0]
+            return np.all(np.abs(self._local(centre)) + radius <= self.half, axis=1)
+        corners = np.stack([np.column_stack([x[:, 0], y[:, 1]]) for x in (lo, hi) for y in (lo, hi)], axis=1)
         if self.round:
-            return float(np.linalg.norm(local) - self.outer[0] - radius)
-        return float(np.linalg.norm(np.maximum(np.abs(local) - self.outer, 0.0)) - radius)
+            return np.all(np.linalg.norm(corners - self.center, axis=2) <= self.half[0], axis=1)
+        return np.all(np.abs(self._local(corners)) <= self.half, axis=(1, 2))
+
+    def clearance(self, centres: np.ndarray, radius: float) -> np.ndarray:
+        """Distances from circles (footprints, or the circles around them) at ``centres`` (N, 2) to the
+        support's own outline."""
+        local = self._local(centres)
+        if self.round:
+            return np.linalg.norm(local, axis=1) - self.outer[0] - radius
+        return np.linalg.norm(np.maximum(np.abs(local) - self.outer, 0.0), axis=1) - radius
 
 
 def free_spot(sim: Simulation, side: str, held: int, offset: np.ndarray) -> np.ndarray | None:
@@ -188,22 +194,27 @@ def free_spot(sim: Simulation, side: str, held: int, offset: np.ndarray) -> np.n
     axis = sim.robot.eef_pose()[1][:2, 0]
     axis = axis / max(float(np.linalg.norm(axis)), 1e-9)
     across = np.array([-axis[1], axis[0]])
-    sign = ZONES[side]
+    # the grid, in scan order (x outer), cut to the spots the hand reaches
+    x, y_abs = (g.ravel() for g in np.meshgrid(np.arange(ZONE_X[0], ZONE_X[1] + 1e-9, 0.02),
+                                               np.arange(ZONE_Y[0], ZONE_Y[1] + 1e-9, 0.02), indexing="ij"))
+    points = np.column_stack([x, ZONES[side] * y_abs])
+    reach = np.hypot(*(points - offset).T)
+    keep = (REACH[0] <= reach) & (reach <= min(REACH[1], PLACE_REACH))
+    x, y_abs, points = x[keep], y_abs[keep], points[keep]
+    foot_lo, foot_hi = points + below, points + above
+    gap = np.min([_rect_gaps(foot_lo, foot_hi, b_lo, b_hi) for b_lo, b_hi in boxes], axis=0) if boxes else np.ones(len(points))
+    for flat in flats:  # on a tray or board: wholly on it, or clear of it (of its own outline)
+        clear = np.minimum(gap, flat.clearance(points + (below + above) / 2, footprint_radius))
+        gap = np.where(flat.holds(foot_lo, foot_hi, radius), gap, clear)
+    if tall:
+        outline = hand_outline(points - offset, axis, across)
+        for b_lo, b_hi in tall:
+            gap = np.minimum(gap, box_distances(outline, b_lo, b_hi).min(axis=1))
     best, best_key = None, None
-    for x in np.arange(ZONE_X[0], ZONE_X[1] + 1e-9, 0.02):
-        for y_abs in np.arange(ZONE_Y[0], ZONE_Y[1] + 1e-9, 0.02):
-            point = np.array([x, sign * y_abs])
-            if not _reachable(point - offset) or float(np.hypot(*(point - offset))) > PLACE_REACH:
-                continue
-            gap = min((_rect_gap(point + below, point + above, b_lo, b_hi) for b_lo, b_hi in boxes), default=1.0)
-            for flat in flats:  # on a tray or board: wholly on it, or clear of it (of its own outline)
-                if not flat.holds(point + below, point + above, radius):
-                    gap = min(gap, flat.clearance(point + (below + above) / 2, footprint_radius))
-            outline = hand_outline(point - offset, axis, across)
-            gap = min(gap, *(box_distance(c, b_lo, b_hi) for b_lo, b_hi in tall for c in outline)) if tall else gap
-            key = (round(min(gap, 0.06), 3), -float(np.hypot(x - 0.5, y_abs - 0.19)))
-            if gap >= MIN_SPOT_CLEARANCE and (best_key is None or key > best_key):
-                best, best_key = point, key
+    for k in np.flatnonzero(gap >= MIN_SPOT_CLEARANCE):
+        key = (round(min(float(gap[k]), 0.06), 3), -float(np.hypot(x[k] - 0.5, y_abs[k] - 0.19)))
+        if best_key is None or key > best_key:
+            best, best_key = points[k].copy(), key
     return best
 
 

@@ -1,0 +1,37 @@
+"""Planning geometry of grasps and put-down spots, on numbers worked out by hand."""
+
+import math
+
+import numpy as np
+
+from shopvrb2.catalog.shapes import GraspGeometry
+from shopvrb2.sim.grasp import HAND_HALF_LENGTH, HAND_HALF_WIDTH, box_distances, hand_outline, plan_grasp
+
+
+def test_box_distances_are_zero_inside_and_euclidean_outside():
+    lo, hi = np.array([0.0, 0.0]), np.array([1.0, 1.0])
+    points = np.array([[0.5, 0.5], [2.0, 0.5], [-3.0, -4.0], [1.0, 1.0]])
+    np.testing.assert_allclose(box_distances(points, lo, hi), [0.0, 1.0, 5.0, 0.0])
+    # broadcasting: points (P, 1, 2) against boxes (B, 2) gives (P, B)
+    boxes_lo, boxes_hi = np.array([[0.0, 0.0], [3.0, 0.0]]), np.array([[1.0, 1.0], [4.0, 1.0]])
+    np.testing.assert_allclose(box_distances(points[:2, None], boxes_lo, boxes_hi), [[0.0, 2.5], [1.0, 1.0]])
+
+
+def test_hand_outline_spans_the_hand_along_and_across_its_axis():
+    axis, across = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    outline = hand_outline(np.array([[0.5, 0.0], [0.0, 0.5]]), axis, across)
+    assert outline.shape == (2, 8, 2)
+    np.testing.assert_allclose(outline[0].min(axis=0), [0.5 - HAND_HALF_LENGTH, -HAND_HALF_WIDTH])
+    np.testing.assert_allclose(outline[0].max(axis=0), [0.5 + HAND_HALF_LENGTH, HAND_HALF_WIDTH])
+
+
+def test_plan_grasp_turns_the_fingers_away_from_a_close_neighbour():
+    side = GraspGeometry(kind="side", width=0.06, grip_z=0.05, radius=0.0)
+    table = (np.array([0.0, -0.6]), np.array([1.0, 0.6]))
+    position = np.array([0.5, 0.0, 0.0])
+    free = plan_grasp(side, position, 0.0, [], table)
+    # a tall box 5 cm beyond the object (away from the base): a hand closing along x would reach into it
+    neighbour = [(np.array([0.55, -0.05]), np.array([0.65, 0.05]), 0.3)]
+    crowded = plan_grasp(side, position, 0.0, neighbour, table)
+    assert abs(math.sin(crowded.yaw)) > abs(math.cos(crowded.yaw))  # closing across, the hand clear of the box
+    assert 0.05 - HAND_HALF_WIDTH - 1e-9 <= crowded.clearance < free.clearance
