@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 from shopvrb2.errors import RenderError
-from shopvrb2.world.assembly import VISUAL_GROUP, World
+from shopvrb2.world.assembly import BACKDROP_GROUP, VISUAL_GROUP, World
 
 NEAR_M, FAR_M = 0.05, 10.0
 
@@ -75,10 +75,11 @@ class SceneRenderer:
         self._scene = mujoco.MjvScene(model, maxgeom=4000)
         self._scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = shadows
         self._scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
-        self._option = mujoco.MjvOption()
-        self._option.geomgroup[:] = 0
-        self._option.geomgroup[VISUAL_GROUP] = 1
-        self._option.sitegroup[:] = 0
+        self._option, self._segment_option = mujoco.MjvOption(), mujoco.MjvOption()
+        for option, groups in ((self._option, (VISUAL_GROUP, BACKDROP_GROUP)), (self._segment_option, (VISUAL_GROUP,))):
+            option.geomgroup[:] = 0
+            option.geomgroup[list(groups)] = 1
+            option.sitegroup[:] = 0
         self._camera = mujoco.MjvCamera()
         self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
         self._camera.fixedcamid = world.camera
@@ -101,8 +102,8 @@ class SceneRenderer:
         self._gl.make_current()
         self._scene.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = segment
         self._scene.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = segment
-        mujoco.mjv_updateScene(self.world.model, data, self._option, None, self._camera,
-                               mujoco.mjtCatBit.mjCAT_ALL, self._scene)
+        mujoco.mjv_updateScene(self.world.model, data, self._segment_option if segment else self._option, None,
+                               self._camera, mujoco.mjtCatBit.mjCAT_ALL, self._scene)
         mujoco.mjr_render(self._viewport, self._scene, self._context)
 
     def rgb_depth(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
@@ -115,7 +116,8 @@ class SceneRenderer:
         return self._rgb[::-1].copy(), depth[::-1].copy()
 
     def geom_ids(self, data: mujoco.MjData) -> np.ndarray:
-        """Per-pixel id (H, W) int32 of the visible geom, -1 for background and non-geom elements."""
+        """Per-pixel id (H, W) int32 of the visible object, robot or table geom; -1 for the background (the
+        floor and walls are not drawn in this pass: they never hide an object) and non-geom elements."""
         self._draw(data, segment=True)
         mujoco.mjr_readPixels(self._rgb, None, self._viewport, self._context)
         rgb = self._rgb[::-1].astype(np.int32)

@@ -27,6 +27,7 @@ TABLE_HEIGHT = 0.8  # robosuite's table top height, removed by shifting the whol
 TABLE_SIZE = (0.9, 1.0, 0.05)  # x, y, thickness; the robot stands on the table, as the real Panda does
 TABLE_CENTER_X = 0.35
 VISUAL_GROUP, COLLISION_GROUP, HIDDEN_GROUP = 1, 0, 5  # robosuite counts only group 0 for inertia
+BACKDROP_GROUP = 2  # the floor and walls: drawn in RGB-D, left out of the segmentation pass (never in front of an object)
 DEFAULT_COPIES = 2
 # 300 Hz (3.3 ms) steps an episode in 0.6 of the 500 Hz steps at the same success (docs/performance.md);
 # at 200 Hz the stiffest finger contacts lose their grasps
@@ -250,6 +251,9 @@ def build_world(dataset: str = "shop-vrb2", copies: int = DEFAULT_COPIES, width:
     spec = _robosuite_spec()
     if robot_detail < 1.0:
         _simplify_robot_visuals(spec, robot_detail)
+    for geom in spec.worldbody.geoms:
+        if geom.group == VISUAL_GROUP:
+            geom.group = BACKDROP_GROUP
     _finish_spec(spec, width, height, msaa, camera_pose)
     variants = [variant for variant in object_set.variants() for _ in range(copies)]
     names = _add_bodies(spec, object_set, variants, visuals=True)
