@@ -97,3 +97,22 @@ def test_demonstrations_export_as_muble_sequence_json(small_dataset, tmp_path):
     assert doc["image_paths"][0] == f"./{scene.scene_id}/frame_0000.jpg"
     assert (folder / "frame_0000.jpg").read_bytes()[:3] == b"\xff\xd8\xff"  # JPEG keyframes by default
     assert doc["info"]["instruction"] == scene.instruction
+
+
+def test_keyframe_camera_encodes_rgb_as_jpeg_or_lossless_png(generator, sim):
+    import cv2
+
+    from shopvrb2.generators.demonstrations import KeyframeCamera
+
+    sim.reset(generator.make(5, 11, "train", builtin_templates()[0]), seed=0)
+    frames = {}
+    for rgb_format in ("png", "jpeg"):
+        camera = KeyframeCamera(sim, 160, 120, rgb_format=rgb_format)
+        image, depth, masks = camera.observe("s", 3)
+        frames[rgb_format] = cv2.imdecode(np.frombuffer(image.bytes, np.uint8), cv2.IMREAD_COLOR)
+        assert depth.bytes[:4] == b"\x89PNG" and depth.path == "s_003_depth.png" and len(masks) == sim.count
+        camera.close()
+    assert image.path == "s_003.jpg" and frames["png"].shape == frames["jpeg"].shape == (120, 160, 3)
+    assert cv2.PSNR(frames["png"], frames["jpeg"]) > 30  # the same render, lossy but close
+    with pytest.raises(ValueError, match="png' or 'jpeg"):
+        KeyframeCamera(sim, 160, 120, rgb_format="gif")
