@@ -72,7 +72,7 @@ GENERATE_EXAMPLES = """
 [bold]Examples[/bold]
 
   shopvrb2 generate --scenes 50 --out demo          # a small SHOP-VRB2 set in ./demo
-  shopvrb2 generate                                 # the full 12000-scene benchmark (about 4 h on 2 cores)
+  shopvrb2 generate                                 # the full 12000-scene benchmark (2-3.5 h on 2 cores)
   shopvrb2 generate --dataset ycb-vrb               # the 30 YCB-VRB scenes
   shopvrb2 generate --scenes 12000 --workers 8 --resolution 848x480
   shopvrb2 generate --scenes 120 --families +stiffness --out stiff   # adds the stiffness families
