@@ -150,7 +150,7 @@ def _write_demonstrations(task: ShardTask, scenes: list[Scene]) -> list[str]:
     config = task.config
     sim, camera = _demonstrator(config.dataset, config.scene, config.keyframe_size, config.keyframe_format,
                                 config.keyframe_jpeg_quality)
-    demos = [demonstrate(sim, s, episode_seed(task.config.seed, s.index), camera) for s in scenes]
+    demos = [demonstrate(sim, s, episode_seed(config.seed, s.index), camera) for s in scenes]
     write_shard(task.sequence_path, [k for d in demos for k in d.keyframes], Keyframe)
     return [d.outcome for d in demos]
 
