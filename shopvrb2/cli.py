@@ -188,27 +188,43 @@ def show(
 @app.command()
 def export(
     root: DirArg,
-    out: Annotated[Path, typer.Option("--out", "-o", help="Folder for <split>_scenes.json and images/.")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Folder for MuBlE's layout: <split>_scenes.json, scenes/, "
+                                      "<split>_instructions.json, images/, sequences/.")],
     split: Annotated[str, typer.Option(help="Split to export.")] = "train",
+    format_: Annotated[str, typer.Option("--format", help="Output format (muble: MuBlE / SHOP-VRB2 JSON).")] = "muble",
+    include_private: Annotated[bool, typer.Option("--include-private", help="Export a private split too (its "
+                                                  "programs, weights and sequences are the answers).")] = False,
 ) -> None:
-    """Export a split as MuBlE / SHOP-VRB2 scene JSON (with the PNGs), for tools built on the original code."""
+    """Export a split in MuBlE's layout (scenes, instructions, sequence.json), readable by MuBlE's own code."""
+    from shopvrb2.errors import InvalidInputError
     from shopvrb2.io.convert import export_muble
 
-    console.print(f"wrote {export_muble(root, split, out)}")
+    if format_ != "muble":
+        raise InvalidInputError(f"--format {format_!r}: the only export format is muble")
+    report = export_muble(root, split, out, include_private=include_private)
+    console.print(f"wrote {len(report.files) - 2} scenes, their instructions and {report.sequences} sequences "
+                  f"→ {out}", highlight=False, soft_wrap=True)
+    for line in report.unexpressed:
+        console.print(f"not expressible in MuBlE's format: {line}", highlight=False, markup=False, soft_wrap=True)
 
 
 @app.command("import")
 def import_(
-    source: Annotated[Path, typer.Argument(help="MuBlE scene JSON: a combined file, one scene file, or a folder of them.")],
+    source: Annotated[Path, typer.Argument(help="MuBlE JSON: a dataset folder, a combined *_scenes.json, a folder of "
+                                           "per-scene files, or an instruction file beside its scenes.")],
     out: Annotated[Path, typer.Option("--out", "-o", help="New dataset folder to create.")],
     dataset: DatasetOpt = "shop-vrb2",
+    instructions: Annotated[Path | None, typer.Option(help="MuBlE instruction file (default: the one beside "
+                                                      "the scenes).")] = None,
 ) -> None:
-    """Import MuBlE / SHOP-VRB2 scene JSON into a shopvrb2 dataset folder (Parquet shards + manifest)."""
+    """Import MuBlE / SHOP-VRB2 JSON into a shopvrb2 dataset folder: every instruction becomes an episode."""
     from shopvrb2.io.convert import import_muble
 
-    manifest = import_muble(source, out, dataset=dataset)
-    console.print(f"imported {sum(manifest.counts.values())} scenes → {out} (" +
-                  ", ".join(f"{k} {v}" for k, v in manifest.counts.items()) + ")")
+    manifest, notes = import_muble(source, out, dataset=dataset, instructions=instructions)
+    console.print(f"imported {sum(manifest.counts.values())} episodes → {out} (" +
+                  ", ".join(f"{k} {v}" for k, v in manifest.counts.items()) + ")", highlight=False, soft_wrap=True)
+    for line in notes:
+        console.print(line, highlight=False, markup=False, soft_wrap=True)
 
 
 @app.command()

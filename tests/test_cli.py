@@ -92,10 +92,10 @@ def test_importing_a_broken_muble_file_is_one_line(tmp_path):
 def test_muble_instruction_files_round_trip(small_dataset, tmp_path):
     import shopvrb2
     from shopvrb2.io.convert import export_muble
-    from shopvrb2.io.muble import import_instructions
+    from shopvrb2.io.muble import read_instructions
 
-    scenes_file = export_muble(small_dataset, "train", tmp_path)
-    tasks = import_instructions(scenes_file.with_name("train_instructions.json"))
+    export_muble(small_dataset, "train", tmp_path)
+    tasks = {i.image_index: i.task for i in read_instructions(tmp_path / "train_instructions.json")}
     for scene in shopvrb2.load(small_dataset, "train"):
         task = tasks[scene.index]
         assert task["program"] == scene.program and task["instruction"] == scene.instruction

@@ -1,54 +1,93 @@
-"""Whole-dataset conversion between a shopvrb2 dataset folder and MuBlE scene JSON."""
+"""Whole-dataset conversion between a shopvrb2 dataset folder and MuBlE's JSON layout."""
 
 from __future__ import annotations
 
 import json
 import re
+from collections import Counter
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import shopvrb2
-from shopvrb2.errors import DatasetFileError
-from shopvrb2.io.dataset import load, load_sequences
+from shopvrb2.errors import DatasetFileError, InvalidInputError
+from shopvrb2.io.dataset import load, load_episodes, load_sequences
 from shopvrb2.io.layout import atomic_write_text, claim_output, shard_path
 from shopvrb2.io.manifest import Manifest, ShardEntry, finish_dataset, read_manifest
-from shopvrb2.io.muble import export_scenes, import_instructions, import_scenes, instructions_to_muble
-from shopvrb2.io.muble_sequences import export_sequences
+from shopvrb2.io.muble import export_scenes, instructions_to_muble, unexpressed_in_muble
+from shopvrb2.io.muble_source import SOURCE_FILE, read_source_layout, read_sources, write_sources
 from shopvrb2.io.shards import write_shard
 
 _SPLIT_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 
 
-def export_muble(root: Path | str, split: str, out: Path | str) -> Path:
-    """Write one split as ``OUT/<split>_scenes.json``, ``OUT/<split>_instructions.json``, ``OUT/images/`` and,
-    when the dataset has public demonstrations of the split, ``OUT/sequences/<scene id>/sequence.json``.
+@dataclass
+class ExportReport:
+    """What an export wrote, and what MuBlE's format could not hold (one line each)."""
 
-    Returns the scenes file. Withheld ground truth stays withheld (programs are empty in the export, and
-    private demonstrations are not exported).
+    files: list[Path] = field(default_factory=list)
+    sequences: int = 0
+    unexpressed: list[str] = field(default_factory=list)
+
+
+def is_private(root: Path | str, split: str) -> bool:
+    """Whether ``split``'s ground truth is withheld (the manifest keeps it under private/, or its scenes say so)."""
+    manifest = read_manifest(root)
+    if split in manifest.settings.get("private_splits", ()) or any(s.split == split for s in manifest.private_shards):
+        return True
+    if any(s.split == split and s.path.startswith("private/") for s in manifest.sequence_shards):
+        return True
+    return any(s.ground_truth_withheld for s in load(root, split))
+
+
+def export_muble(root: Path | str, split: str, out: Path | str, include_private: bool = False) -> ExportReport:
+    """Write one split in MuBlE's layout: ``OUT/<split>_scenes.json`` (combined), ``OUT/scenes/<stem>.json``
+    (one per scene), ``OUT/<split>_instructions.json``, ``OUT/images/`` and, when the dataset has
+    demonstrations of the split, ``OUT/sequences/<stem>/sequence.json`` with PNG frames.
+
+    A private split (its programs, weights and sequences are the answers) is refused unless
+    ``include_private``; then its withheld ground truth is filled in from ``private/``.
     """
-    scenes = load(root, split)
-    path = Path(out) / f"{split}_scenes.json"
-    export_scenes(scenes, path, split=split)
-    atomic_write_text(path.with_name(f"{split}_instructions.json"),
-                      json.dumps(instructions_to_muble(scenes, split), indent=1) + "\n")
-    public = [s for s in read_manifest(root).sequence_shards if s.split == split and not s.path.startswith("private/")]
-    if public:
-        export_sequences(scenes, load_sequences(root, split), Path(out) / "sequences")
-    return path
+    root, out = Path(root), Path(out)
+    private = is_private(root, split)
+    if private and not include_private:
+        raise InvalidInputError(f"split {split!r} of {root} is private (its programs, weights and sequences are the "
+                                "answers); add --include-private to export it anyway")
+    scenes = load_episodes(root, split) if private else load(root, split)
+    sources = read_sources(root)
+    path = out / f"{split}_scenes.json"
+    report = ExportReport(files=export_scenes(scenes, path, split=split, sources=sources))
+    instructions = path.with_name(f"{split}_instructions.json")
+    atomic_write_text(instructions, json.dumps(instructions_to_muble(scenes, split, sources), indent=1) + "\n")
+    report.files.append(instructions)
+    report.unexpressed = unexpressed_in_muble(scenes)
+    shards = [s for s in read_manifest(root).sequence_shards if s.split == split]
+    if shards:
+        from shopvrb2.io.muble_sequences import export_sequences
+
+        report.sequences, dropped = export_sequences(scenes, load_sequences(root, split), out / "sequences")
+        report.unexpressed += [f"{n} '{name}' keyframes have no MuBlE primitive: left out of sequence.json"
+                               for name, n in sorted(dropped.items())]
+        if report.sequences:
+            report.unexpressed.append("sequence.json gripper_body holds the Panda gripper's bodies (MuBlE records a "
+                                      "Robotiq 85's); frames are PNG re-encodings of the keyframe images")
+    return report
 
 
-def import_muble(source: Path | str, out: Path | str, dataset: str = "shop-vrb2", shard_size: int = 100) -> Manifest:
-    """Turn MuBlE scene JSON (a combined file, one scene, or a folder) into a shopvrb2 dataset folder.
+def import_muble(source: Path | str, out: Path | str, dataset: str = "shop-vrb2", shard_size: int = 100,
+                 instructions: Path | str | None = None) -> tuple[Manifest, list[str]]:
+    """Turn MuBlE JSON (a dataset folder, a combined scenes file, a folder of per-scene files, or an
+    instruction file beside its scenes) into a shopvrb2 dataset folder.
 
-    Scenes keep their ``split`` and are written in index order; the folder then loads like a generated one.
+    Every instruction becomes an episode (several on one scene become several episodes of that scene);
+    an instruction whose scene is not among the imported ones is an error. Scenes keep their ``split`` and
+    are written in index order; what MuBlE has and our records do not (camera rotation, lamps, template
+    indices) goes to ``OUT/muble-source.json`` so that an export gives it back. Returns the manifest and the
+    notes on the import (one line each).
     """
     source, out = Path(source), Path(out)
-    scenes = import_scenes(source, dataset=dataset)
-    beside = source.with_name(source.name.replace("_scenes.json", "_instructions.json"))
-    if source.is_file() and beside != source and beside.exists():  # MuBlE ships instructions in a sibling file
-        tasks = import_instructions(beside)
-        scenes = [s.model_copy(update=tasks[s.index]) if s.index in tasks and not s.instruction else s for s in scenes]
+    layout = read_source_layout(source, dataset=dataset, instructions=Path(instructions) if instructions else None)
     by_split: dict[str, list] = {}
-    for scene in sorted(scenes, key=lambda s: (s.split, s.index)):
+    for scene in sorted(layout.episodes, key=lambda s: (s.split, s.index)):
         if not _SPLIT_NAME.match(scene.split):
             raise DatasetFileError(f"{source}: scene {scene.index}: split {scene.split!r} is not a valid split name")
         by_split.setdefault(scene.split, []).append(scene)
@@ -62,7 +101,15 @@ def import_muble(source: Path | str, out: Path | str, dataset: str = "shop-vrb2"
             sha = write_shard(path, chunk)
             entries.append(ShardEntry(path=path.relative_to(out).as_posix(), split=split, rows=len(chunk),
                                       first_index=chunk[0].index, sha256=sha))
+    if layout.sources:
+        write_sources(out, layout.sources)
     manifest = Manifest(shopvrb2_version=shopvrb2.__version__, dataset=dataset, seed=0, settings=settings,
                         counts={s: len(v) for s, v in by_split.items()}, shards=entries)
     finish_dataset(out, manifest)
-    return manifest
+    families = Counter(s.family for s in layout.episodes if s.family)
+    notes = [*layout.notes, "families: " + ", ".join(f"{k} {v}" for k, v in sorted(families.items()))] if families \
+        else list(layout.notes)
+    return manifest, notes
+
+
+__all__ = ["SOURCE_FILE", "ExportReport", "export_muble", "import_muble", "is_private"]

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass
+from dataclasses import field as dc_field
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +34,13 @@ from shopvrb2.records import (
 #: fitted to the §1.9 reference example (f ≈ 611 px at 848 px wide), a RealSense-D435-like colour camera.
 MUBLE_HFOV_DEG = 69.4
 _REL_KEYS = ("behind", "front", "left", "right")
+#: MuBlE's template_id → ours, where they differ (instruction_generation/templates/templates_neurips/*.json)
+FAMILY_FROM_MUBLE = {"stack_simple": "stack", "pick_up_lightest": "pick_up_weight"}
+FAMILY_TO_MUBLE = {ours: theirs for theirs, ours in FAMILY_FROM_MUBLE.items()}
+#: MuBlE's template_overall_idx: its template files in sorted filename order (move_multi.json = remove first)
+TEMPLATE_OVERALL_IDX = {name: k for k, name in enumerate(
+    ("remove", "move_single", "move_weight", "pick_up_lightest", "stack_simple", "stack_order", "stack_three",
+     "stack_weight", "measure_weight_multi", "measure_weight_single"))}
 
 
 class _Loose(BaseModel):
@@ -125,23 +134,30 @@ class _Scene(_Loose):
     shopvrb2: _SceneExtra | None = None
 
 
-def scene_to_muble(scene: Scene) -> dict:
+def scene_to_muble(scene: Scene, source: dict | None = None) -> dict:
     """One MuBlE scene dict, with a ``shopvrb2`` key (per object and per scene) holding what MuBlE lacks.
 
     ``orientation`` stays a wxyz quaternion, as in MuBlE scene files (only sequence files use xyzw).
-    ``camera_params`` keeps MuBlE's ``position`` but replaces its Euler ``rotation`` with
-    ``rotation_quaternion_wxyz`` (camera-to-world, looking along -z with +y up) plus the intrinsics and the
-    OpenCV ``world_to_camera`` matrix. ``lamp_params`` is empty: no lamps are recorded.
+    ``camera_params`` has MuBlE's ``position``, Euler ``rotation`` (degrees) and ``rotation_mode`` "EulerXYZ"
+    (what Blender's camera takes), plus ``rotation_quaternion_wxyz`` (camera-to-world, looking along -z with
+    +y up), the intrinsics and the OpenCV ``world_to_camera`` matrix. ``source`` holds what an imported MuBlE
+    file had and our records do not (its camera rotation, ``lamp_params``, ``image_index``); without it
+    ``lamp_params`` is empty (the MuJoCo scene has no lamps).
     """
+    source = source or {}
     c = scene.camera
+    camera = {"position": list(c.position), "rotation": euler_xyz_deg(c.orientation), "rotation_mode": "EulerXYZ",
+              "rotation_quaternion_wxyz": list(c.orientation), "fovy_deg": c.fovy_deg, "fx": c.fx, "fy": c.fy,
+              "cx": c.cx, "cy": c.cy, "width": c.width, "height": c.height,
+              "world_to_camera": list(c.world_to_camera), "name": c.name}
+    if "camera_rotation" in source:
+        camera["rotation"], camera["rotation_mode"] = source["camera_rotation"], source["camera_rotation_mode"]
     return {
-        "split": scene.split, "image_index": scene.index, "image_filename": scene.image.path,
+        "split": scene.split, "image_index": source.get("image_index", scene.index), "image_filename": scene.image.path,
         "objects": [_object_to_muble(o) for o in scene.objects],
         "directions": {k: list(getattr(scene.directions, k)) for k in (*_REL_KEYS, "above", "below")},
-        "camera_params": {"position": list(c.position), "rotation_quaternion_wxyz": list(c.orientation),
-                          "fovy_deg": c.fovy_deg, "fx": c.fx, "fy": c.fy, "cx": c.cx, "cy": c.cy, "width": c.width,
-                          "height": c.height, "world_to_camera": list(c.world_to_camera), "name": c.name},
-        "lamp_params": {},
+        "camera_params": camera,
+        "lamp_params": source.get("lamp_params", {}),
         "table": {"mask": _mask_dict(scene.table_mask)},
         "robot": {"mask": _mask_dict(scene.robot_mask)},
         "relationships": {k: getattr(scene.relationships, k) for k in _REL_KEYS},
@@ -149,6 +165,17 @@ def scene_to_muble(scene: Scene) -> dict:
                      "attempts": scene.attempts, "depth_filename": scene.depth.path,
                      "task": scene.model_dump(mode="json", include=set(_TASK_FIELDS))},
     }
+
+
+def euler_xyz_deg(quat) -> list[float]:
+    """Blender's "XYZ" Euler angles in degrees (R = Rz·Ry·Rx) of a wxyz quaternion."""
+    r = _quat_to_mat(np.asarray(quat, dtype=np.float64))
+    b = math.asin(max(-1.0, min(1.0, -r[2, 0])))
+    if abs(r[2, 0]) < 1.0 - 1e-9:
+        a, c = math.atan2(r[2, 1], r[2, 2]), math.atan2(r[1, 0], r[0, 0])
+    else:  # gimbal lock: put the whole yaw into x
+        a, c = math.atan2(-r[1, 2], r[1, 1]), 0.0
+    return [round(math.degrees(v), 6) + 0.0 for v in (a, b, c)]
 
 
 def _mask_dict(m: RLEMask) -> dict:
@@ -169,23 +196,44 @@ def _object_to_muble(o: SceneObject) -> dict:
     }
 
 
-def export_scenes(scenes: list[Scene], path: Path, split: str, write_images: bool = True) -> None:
-    """Write the combined MuBlE file ``{"info", "scenes"}`` atomically, and each scene's PNGs to ``images/``.
+def group_by_image(scenes: list[Scene]) -> list[list[Scene]]:
+    """Episodes grouped by the scene image they share (several instructions on one MuBlE scene), in order."""
+    groups: dict[str, list[Scene]] = {}
+    for s in scenes:
+        groups.setdefault(s.image.path, []).append(s)
+    return list(groups.values())
 
-    ``info.date`` is null so that the output is deterministic. Images go to
-    ``<path.parent>/images/<image filename>`` (the depth PNG beside it, under its own name).
+
+def export_scenes(scenes: list[Scene], path: Path, split: str, write_images: bool = True,
+                  sources: dict[str, dict] | None = None) -> list[Path]:
+    """Write the combined MuBlE file ``{"info", "scenes"}``, one file per scene in ``scenes/`` beside it
+    (``scenes/<image stem>.json``, where MuBlE's drivers look), and each scene's PNGs to ``images/``.
+
+    Episodes that share a scene image (several instructions on one scene) become one MuBlE scene. ``info.date``
+    is null so that the output is deterministic. Returns the files written (combined file first).
     """
     from shopvrb2 import __version__
 
-    path = Path(path)
-    doc = {"info": {"date": None, "version": __version__, "split": split, "license": "CC-BY 4.0"},
-           "scenes": [scene_to_muble(s) for s in scenes]}
+    path, sources = Path(path), sources or {}
+    docs = []
+    for group in group_by_image(scenes):
+        doc = scene_to_muble(group[0], sources.get(group[0].scene_id, {}).get("scene"))
+        if len(group) > 1:  # the instructions live in the instruction file, one per episode
+            doc["shopvrb2"].update(scene_id=Path(group[0].image.path).stem, task=None)
+        docs.append(doc)
+    doc = {"info": {"date": None, "version": __version__, "split": split, "license": "CC-BY 4.0"}, "scenes": docs}
     if write_images:
         for s in scenes:
             for img in (s.image, s.depth):
                 if img.bytes:
                     atomic_write_bytes(path.parent / "images" / img.path, img.bytes)
+    written = [path]
     atomic_write_text(path, json.dumps(doc, indent=1) + "\n")
+    for d in docs:
+        single = path.parent / "scenes" / f"{Path(d['image_filename']).stem}.json"
+        atomic_write_text(single, json.dumps(d, indent=1) + "\n")
+        written.append(single)
+    return written
 
 
 def muble_to_scene(d: dict, *, dataset: str = "shop-vrb2", image: bytes | None = None,
@@ -303,17 +351,14 @@ def _mat_to_quat(m: np.ndarray) -> np.ndarray:
     return -q if q[0] < 0 else q
 
 
-def import_scenes(path: Path, dataset: str = "shop-vrb2") -> list[Scene]:
-    """Read a combined MuBlE file, a single-scene file or a folder of single-scene ``*.json`` files.
-
-    Images are read from ``images/`` beside the JSON or one level up, when present. Every problem raises
-    :class:`DatasetFileError` naming the file, the scene and the field.
-    """
+def read_scene_docs(path: Path) -> list[tuple[Path, int, dict]]:
+    """The scene dicts of a combined MuBlE file, a single-scene file or a folder of single-scene ``*.json``
+    files, as (file, position in the file, dict), in file order."""
     path = Path(path)
     files = sorted(path.glob("*.json")) if path.is_dir() else [path]
     if not files:
         raise DatasetFileError(f"{path}: no *.json scene files in the folder")
-    scenes = []
+    out = []
     for file in files:
         try:
             doc = json.loads(file.read_text(encoding="utf-8"))
@@ -324,13 +369,26 @@ def import_scenes(path: Path, dataset: str = "shop-vrb2") -> list[Scene]:
         items = doc["scenes"] if isinstance(doc, dict) and "scenes" in doc else [doc]
         if not isinstance(items, list):
             raise DatasetFileError(f"{file.name}: field 'scenes': not a list")
-        for i, d in enumerate(items):
-            meta = d if isinstance(d, dict) else {}
-            extra = meta.get("shopvrb2") if isinstance(meta.get("shopvrb2"), dict) else {}
-            image = _find_image(file.parent, meta.get("image_filename"))
-            depth = _find_image(file.parent, extra.get("depth_filename"))
-            scenes.append(_to_scene(d, f"{file.name}: scene {i}", dataset, image, depth))
-    return scenes
+        out += [(file, i, d) for i, d in enumerate(items)]
+    return out
+
+
+def import_scenes(path: Path, dataset: str = "shop-vrb2") -> list[Scene]:
+    """Read a combined MuBlE file, a single-scene file or a folder of single-scene ``*.json`` files.
+
+    Images are read from ``images/`` beside the JSON or one level up, when present. Every problem raises
+    :class:`DatasetFileError` naming the file, the scene and the field.
+    """
+    return [scene_from_doc(file, i, d, dataset) for file, i, d in read_scene_docs(path)]
+
+
+def scene_from_doc(file: Path, i: int, d: Any, dataset: str) -> Scene:
+    """One scene of :func:`read_scene_docs` as a record, with its images from ``images/`` when present."""
+    meta = d if isinstance(d, dict) else {}
+    extra = meta.get("shopvrb2") if isinstance(meta.get("shopvrb2"), dict) else {}
+    image = _find_image(file.parent, meta.get("image_filename"))
+    depth = _find_image(file.parent, extra.get("depth_filename"))
+    return _to_scene(d, f"{file.name}: scene {i}", dataset, image, depth)
 
 
 def _find_image(folder: Path, name: Any) -> bytes | None:
@@ -345,31 +403,72 @@ def _find_image(folder: Path, name: Any) -> bytes | None:
 _MUBLE_TASK = {"measure_weight_single": "measure_weight", "measure_weight_multi": "measure_weight",
                "pick_up_weight": "pick_up", "move_single": "move", "remove": "move", "move_weight": "move",
                "stack": "stack", "stack_weight": "stack", "stack_three": "stack", "stack_order": "stack"}
+#: node types MuBlE's executor (model/program_executor.py) knows; filter_<prop> nodes carry their own output as
+#: ``input`` (a quirk of MuBlE's generator, programs.py), the others the objects they read
+_MUBLE_NODES = {"scene", "filter_colour", "filter_material", "filter_name", "filter_table_part", "filter_weight",
+                "order_weight", "query_weight", "pick_up", "move_to", "stack"}
+_OWN_OUTPUT_AS_INPUT = ("filter_colour", "filter_material", "filter_name")
 
 
-def _muble_node(node) -> dict:
+def _muble_node(node: ProgramNode, program: list[ProgramNode]) -> dict:
     if node.type in ("query_weight", "query_stiffness"):
         output: list = list(node.values)
-    elif node.type == "stack":
-        output = [list(node.output)]  # MuBlE's concatenated form: one list, top first
+    elif node.type == "stack":  # one list per branch, top first: [[top], [bottom]], or [[sorted...]] for one branch
+        output = [list(program[i].output) for i in node.inputs]
     else:
         output = list(node.output)
-    return {"type": node.type, "input": (node.inputs or None) if node.type != "scene" else None,
-            "input_value": node.value or None, "output": output}
+    if node.type in ("scene", "stack"):
+        inputs = None
+    elif node.type in _OWN_OUTPUT_AS_INPUT:
+        inputs = list(node.output)
+    else:
+        inputs = [i for k in node.inputs for i in program[k].output]
+    return {"type": node.type, "input": inputs, "input_value": node.value or None, "output": output}
 
 
-def instructions_to_muble(scenes: list[Scene], split: str) -> dict:
-    """The MuBlE instruction file ``{"info", "instructions"}`` (CLEVR-IEP nodes ``type/input/input_value/output``)."""
+def instruction_to_muble(scene: Scene, k: int, source: dict | None = None) -> dict:
+    """One MuBlE instruction (CLEVR-IEP nodes ``type/input/input_value/output``, MuBlE's family names)."""
+    source = source or {}
+    template = FAMILY_TO_MUBLE.get(scene.family, scene.family)
+    return {"split": scene.split, "image_filename": scene.image.path,
+            "image_index": source.get("image_index", scene.index), "instruction": scene.instruction,
+            "program": [_muble_node(n, scene.program) for n in scene.program],
+            "template_id": source.get("template_id", template),
+            "task_id": source.get("task_id", _MUBLE_TASK.get(scene.family, scene.family)),
+            "template_internal_idx": source.get("template_internal_idx", 0),
+            "template_overall_idx": source.get("template_overall_idx", TEMPLATE_OVERALL_IDX.get(template, -1)),
+            "instruction_idx": source.get("instruction_idx", k)}
+
+
+def instructions_to_muble(scenes: list[Scene], split: str, sources: dict[str, dict] | None = None) -> dict:
+    """The MuBlE instruction file ``{"info", "instructions"}``: one entry per episode with an instruction."""
     from shopvrb2 import __version__
 
-    instructions = [
-        {"split": s.split, "image_filename": s.image.path, "image_index": s.index, "instruction": s.instruction,
-         "program": [_muble_node(n) for n in s.program], "template_id": s.family,
-         "task_id": _MUBLE_TASK.get(s.family, s.family), "instruction_idx": k}
-        for k, s in enumerate(scenes) if s.instruction
-    ]
+    sources = sources or {}
+    with_text = [s for s in scenes if s.instruction]
+    instructions = [instruction_to_muble(s, k, sources.get(s.scene_id, {}).get("instruction"))
+                    for k, s in enumerate(with_text)]
     return {"info": {"date": None, "version": __version__, "split": split, "license": "CC-BY 4.0"},
             "instructions": instructions}
+
+
+def unexpressed_in_muble(scenes: list[Scene]) -> list[str]:
+    """What MuBlE's scene and instruction format cannot hold, one line each (with how many episodes)."""
+    lines = []
+    families = sorted({s.family for s in scenes if s.family and s.family not in _MUBLE_TASK})
+    for family in families:
+        n = sum(s.family == family for s in scenes)
+        lines.append(f"family {family!r} ({n} episodes) has no MuBlE template: written with our family name "
+                     "and program; MuBlE's executor cannot run it")
+    nodes = sorted({n.type for s in scenes for n in s.program} - _MUBLE_NODES)
+    if nodes:
+        lines.append(f"program functions {', '.join(nodes)} are not in MuBlE's executor (model/program_executor.py)")
+    if any(s.dataset != "shop-vrb2" for s in scenes):
+        lines.append("object models outside SHOP-VRB2's catalog (ycb-vrb) have no .blend file in MuBlE's assets")
+    if scenes:
+        lines.append("stiffness (N/m), world AABBs, visible pixels and the depth image have no MuBlE field: "
+                     "kept under the 'shopvrb2' key, which MuBlE ignores")
+    return lines
 
 
 def _node_from_muble(k: int, d: dict, previous: list[ProgramNode], where: str) -> ProgramNode:
@@ -387,16 +486,27 @@ def _node_from_muble(k: int, d: dict, previous: list[ProgramNode], where: str) -
     return ProgramNode(type=node_type, inputs=inputs, value=str(value), output=[int(i) for i in output])
 
 
-def import_instructions(path: Path) -> dict[int, dict]:
-    """Read a MuBlE instruction file: image_index → the task fields of a :class:`Scene`
-    (instruction, family, program, answer, goal, target). Errors name the file, the instruction and the field."""
+@dataclass(frozen=True)
+class MubleInstruction:
+    """One entry of a MuBlE instruction file: the scene it is posed on, our task fields and MuBlE's own."""
+
+    image_filename: str
+    image_index: int
+    task: dict  # instruction, family, program, answer, goal, target (the task fields of a Scene)
+    source: dict  # template_id, task_id, template_internal_idx, template_overall_idx, instruction_idx, image_index
+    raw: dict = dc_field(default_factory=dict, compare=False)  # the entry as the file has it
+
+
+def read_instructions(path: Path) -> list[MubleInstruction]:
+    """Every instruction of a MuBlE instruction file, in file order; MuBlE's family names mapped to ours.
+    Errors name the file, the instruction and the field."""
     path = Path(path)
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
         items = doc["instructions"]
     except (OSError, json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError) as exc:
         raise DatasetFileError(f"{path.name}: not a MuBlE instruction file ({type(exc).__name__}: {exc})") from None
-    tasks = {}
+    out = []
     for k, item in enumerate(items):
         where = f"{path.name}: instruction {k}"
         try:
@@ -405,14 +515,19 @@ def import_instructions(path: Path) -> dict[int, dict]:
                 nodes.append(_node_from_muble(j, node, nodes, where))
             last = nodes[-1]
             is_action = last.type in ("pick_up", "move_to", "stack")
-            tasks[int(item["image_index"])] = {
-                "instruction": str(item["instruction"]), "family": str(item["template_id"]),
+            template = str(item["template_id"])
+            task = {
+                "instruction": str(item["instruction"]), "family": FAMILY_FROM_MUBLE.get(template, template),
                 "program": nodes, "answer": [] if is_action else list(last.values),
                 "goal": (f"{last.type}[{last.value}]" if last.value else last.type) if is_action else "",
                 "target": list(last.output) if is_action else [],
             }
+            source = {key: item[key] for key in ("template_id", "task_id", "template_internal_idx",
+                                                  "template_overall_idx", "instruction_idx", "image_index")
+                      if key in item}
+            out.append(MubleInstruction(str(item["image_filename"]), int(item["image_index"]), task, source, item))
         except KeyError as exc:
             raise DatasetFileError(f"{where}: missing field {exc.args[0]!r}") from None
         except (IndexError, TypeError, ValueError) as exc:
             raise DatasetFileError(f"{where}: malformed program ({exc})") from None
-    return tasks
+    return out

@@ -1,25 +1,32 @@
 """MuBlE ``sequence.json`` export of the oracle demonstrations (reference: muble-data-generation.md §3.3).
 
-One folder per episode, ``<scene id>/sequence.json`` beside ``frame_0000.jpg, …`` (``.png`` for PNG keyframes). MuBlE conventions: robot
-and object orientations are **xyzw**; ``gripper_action`` runs from −1 (open) to +1 (closed); ``action`` is
-``[primitive, target]`` with MuBlE's primitive names where one exists (``approach_grasp``, ``grasp``,
-``release``, ``pick_up``, ``put_down``; ``weigh`` and ``squeeze`` keep their names). Objects carry the
-scene-object fields plus the per-keyframe pose, world box corners, heuristics and measured weight.
+One folder per episode, ``<image stem>/sequence.json`` beside ``frame_0000.png, frame_0001.png, …`` (PNG, as
+MuBlE's Blender renders are). MuBlE conventions: robot and object orientations are **xyzw**;
+``gripper_action`` runs from −1 (open) to +1 (closed); ``action`` is ``[primitive, target]`` in MuBlE's
+vocabulary (``move``, ``approach_grasp``, ``grasp``, ``release``, ``pick_up``, ``put_down``; environment/
+actions.py). MuBlE has no ``weigh``: its scale is read at ``pick_up``, so a ``weigh`` keyframe is folded into
+the ``pick_up`` before it (its reading and the belief weight appear there). ``squeeze`` has no MuBlE
+primitive and is left out, and said so. Objects carry the scene-object fields plus the per-keyframe pose, the
+8 object-aligned box corners (MuBlE's SceneParser order), the heuristics and the weight.
 """
 
 from __future__ import annotations
 
 import json
+import math
+from collections import Counter
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from shopvrb2.io.layout import atomic_write_bytes, atomic_write_text
 from shopvrb2.io.muble import _object_to_muble
-from shopvrb2.records import Keyframe, ObjectState, Scene
+from shopvrb2.records import Keyframe, ObjectState, Scene, SceneObject
 
 MUBLE_PRIMITIVE = {"approach": "approach_grasp", "close_gripper": "grasp", "open_gripper": "release", "lift": "pick_up",
-                   "lower": "put_down"}
+                   "lower": "put_down", "move": "move", "START": "START"}
+FOLDED = {"weigh": "pick_up"}  # our primitive → the MuBlE primitive before it that carries its reading
 FULL_OPENING = 0.08
 
 
@@ -27,72 +34,142 @@ def _xyzw(q) -> list[float]:
     return [q[1], q[2], q[3], q[0]]
 
 
-def _corners(o: ObjectState) -> list[list[float]]:
-    (x0, y0, z0), (x1, y1, z1) = o.aabb_min, o.aabb_max
-    bottom = [[x1, y1, z0], [x0, y1, z0], [x0, y0, z0], [x1, y0, z0]]  # MuBlE's corner order
-    return bottom + [[x, y, z1] for x, y, _ in bottom]
+def oriented_corners(record: SceneObject, state: ObjectState) -> list[list[float]]:
+    """The 8 corners of the object-aligned box (extent ``record.bbox``, origin at the bottom centre) at the
+    keyframe pose, in MuBlE's order (environment/scene_parser.py SceneParser._get_local_bounding_box)."""
+    hx, hy, hz = record.bbox[0] / 2, record.bbox[1] / 2, record.bbox[2]
+    local = np.array([[hx, hy, 0], [-hx, hy, 0], [-hx, -hy, 0], [hx, -hy, 0],
+                      [hx, hy, hz], [-hx, hy, hz], [-hx, -hy, hz], [hx, -hy, hz]])
+    w, x, y, z = (float(v) for v in state.orientation)
+    n = math.sqrt(w * w + x * x + y * y + z * z) or 1.0
+    w, x, y, z = w / n, x / n, y / n, z / n
+    rot = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                    [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                    [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    corners = local @ rot.T + np.asarray(state.position)
+    return [[round(float(v), 6) for v in c] for c in corners]
 
 
-def _step(scene: Scene, keyframe: Keyframe, weight_reading: float, gt: bool) -> dict:
+def muble_steps(keyframes: list[Keyframe]) -> tuple[list[tuple[Keyframe, float, dict[int, float]]], Counter]:
+    """The keyframes MuBlE's vocabulary can express, each with its scale reading (g) and the weights
+    measured so far, and a count of the primitives left out. A ``weigh`` is folded into the ``pick_up``
+    keyframe before it."""
+    steps: list[tuple[Keyframe, float, dict[int, float]]] = []
+    dropped: Counter = Counter()
+    measured: dict[int, float] = {}
+    for k in keyframes:
+        primitive = k.action.primitive
+        if primitive in FOLDED and steps and MUBLE_PRIMITIVE.get(steps[-1][0].action.primitive) == FOLDED[primitive]:
+            if k.result.measured == "weight" and k.result.value is not None:
+                measured[k.action.target] = k.result.value
+                previous = steps[-1][0]
+                steps[-1] = (previous, k.result.value, dict(measured))
+            continue
+        if primitive not in MUBLE_PRIMITIVE:
+            dropped[primitive] += 1
+            continue
+        held = any(o.in_gripper for o in k.objects)
+        steps.append((k, steps[-1][1] if steps and held else 0.0, dict(measured)))
+    return steps, dropped
+
+
+def _step(scene: Scene, keyframe: Keyframe, reading: float, measured: dict[int, float], gt: bool,
+          robot_gt: dict | None) -> dict:
     a = keyframe.action
-    target = a.side or (a.target if a.target >= 0 else None)
+    name = MUBLE_PRIMITIVE[a.primitive]
+    if name == "START" or name == "release":
+        target = None
+    else:
+        target = a.side or (a.target if a.target >= 0 else None)
     held = next((o.index for o in keyframe.objects if o.in_gripper), None)
     robot = {"pos": list(keyframe.robot.eef_position), "ori": _xyzw(keyframe.robot.eef_orientation),
              "gripper_action": round(1.0 - 2.0 * keyframe.robot.gripper_opening / FULL_OPENING, 4),
-             "gripper_closed": held is not None, "weight_measurement": weight_reading,
-             "action": [MUBLE_PRIMITIVE.get(a.primitive, a.primitive), target]}
+             "gripper_closed": held is not None, "weight_measurement": reading}
     if gt:
         robot["grasped_obj_idx"] = held
+        robot.update(robot_gt or {})
+    else:
+        robot["action"] = [name, target]
     objects = []
-    for record, state in zip(scene.objects, keyframe.objects, strict=True):
+    for i, (record, state) in enumerate(zip(scene.objects, keyframe.objects, strict=True)):
         node = _object_to_muble(record)
-        node.update({"bbox": _corners(state), "pos": list(state.position), "ori": _xyzw(state.orientation),
-                     "in_hand": state.in_gripper, "raised": state.raised, "approached": state.approached,
-                     "gripper_over": state.gripper_over,
-                     "weight": (record.weight_g if gt else state.weight_g) if state.weight_g is not None else None})
+        node.pop("shopvrb2")
+        weight = measured.get(i)
+        node.update({"bbox": oriented_corners(record, state), "pos": list(state.position),
+                     "ori": _xyzw(state.orientation), "in_hand": state.in_gripper, "raised": state.raised,
+                     "approached": state.approached, "gripper_over": state.gripper_over,
+                     "weight": (record.weight_g if gt else weight) if weight is not None else None})
+        if gt and i < len(keyframe.masks):
+            node["mask"] = {"size": list(keyframe.masks[i].size), "counts": keyframe.masks[i].counts}
         objects.append(node)
     return {"robot": robot, "objects": objects}
 
 
-def sequence_to_muble(scene: Scene, keyframes: list[Keyframe], outcome: str | None = None) -> dict:
-    """The MuBlE ``sequence.json`` document of one episode (``result`` = the outcome name, if known)."""
+def muble_task(scene: Scene) -> dict:
+    """``info.task`` as MuBlE's InferenceTool._get_task_from_instruction builds it: the last node's type
+    (``move_to[side]`` for moves) and ``[output]``, a stack's branches flattened into one list: [[[top, …]]]."""
+    if scene.goal == "stack":
+        return {"task": "stack", "target": [[list(scene.target)]]}
     if scene.goal:
-        task = {"task": scene.goal, "target": [list(scene.target)]}
-    else:
-        task = {"task": scene.program[-1].type if scene.program else "", "target": [list(scene.answer)]}
-    observations, observations_gt, reading = [], [], 0.0
-    for k in keyframes:
-        if k.result.measured == "weight" and k.result.value is not None:
-            reading = k.result.value
-        if not any(o.in_gripper for o in k.objects):
-            reading = 0.0
-        observations.append(_step(scene, k, reading, gt=False))
-        observations_gt.append(_step(scene, k, reading, gt=True))
-    return {"info": {"image_filename": scene.image.path, "instruction": scene.instruction, "task": task},
-            "observations": observations, "observations_gt": observations_gt,
-            "image_paths": [f"./{scene.scene_id}/{_frame_name(k)}" for k in keyframes], "result": outcome}
+        return {"task": scene.goal, "target": [list(scene.target)]}
+    return {"task": scene.program[-1].type if scene.program else "", "target": [list(scene.answer)]}
 
 
-def _frame_name(keyframe: Keyframe) -> str:
-    """``frame_0007.jpg``: the step, with the keyframe image's own extension."""
-    return f"frame_{keyframe.step:04d}{Path(keyframe.image.path).suffix or '.png'}"
+def sequence_to_muble(scene: Scene, keyframes: list[Keyframe], outcome: int | None = None,
+                      poser=None) -> tuple[dict, list[Keyframe], Counter]:
+    """The MuBlE ``sequence.json`` document of one episode, the keyframes it keeps (frame n = the n-th) and
+    the primitives it left out. ``poser`` (:class:`shopvrb2.io.muble_pose.KeyframePoser`) adds the robot
+    bodies and masks of ``observations_gt``; ``outcome`` is MuBlE's InferenceCode, if known."""
+    steps, dropped = muble_steps(keyframes)
+    stem = Path(scene.image.path).stem
+    observations, observations_gt = [], []
+    for k, reading, measured in steps:
+        robot_gt = poser.robot_gt(scene, k) if poser is not None else None
+        observations.append(_step(scene, k, reading, measured, gt=False, robot_gt=None))
+        observations_gt.append(_step(scene, k, reading, measured, gt=True, robot_gt=robot_gt))
+    doc = {"info": {"image_filename": scene.image.path, "instruction": scene.instruction, "task": muble_task(scene)},
+           "observations": observations, "observations_gt": observations_gt,
+           "image_paths": [f"./{stem}/frame_{n:04d}.png" for n in range(len(steps))], "result": outcome}
+    return doc, [k for k, _, _ in steps], dropped
 
 
-def export_sequences(scenes: list[Scene], episodes: dict[str, list[Keyframe]], out: Path) -> int:
-    """Write ``OUT/<scene id>/sequence.json`` and its frames for every scene with an episode; returns how many."""
-    written = 0
-    for scene in scenes:
-        keyframes = episodes.get(scene.scene_id)
-        if not keyframes:
-            continue
-        folder = Path(out) / scene.scene_id
-        for k in keyframes:
-            if k.image.bytes:
-                atomic_write_bytes(folder / _frame_name(k), k.image.bytes)
-        doc = sequence_to_muble(scene, keyframes)
-        atomic_write_text(folder / "sequence.json", json.dumps(doc, indent=1, default=_json_default) + "\n")
-        written += 1
-    return written
+def _png(image: bytes) -> bytes:
+    """A keyframe image as PNG (JPEG keyframes are decoded and written losslessly from there)."""
+    if image[:8] == b"\x89PNG\r\n\x1a\n":
+        return image
+    ok, buf = cv2.imencode(".png", cv2.imdecode(np.frombuffer(image, np.uint8), cv2.IMREAD_UNCHANGED))
+    if not ok:
+        raise ValueError("cannot re-encode a keyframe image as PNG")
+    return buf.tobytes()
+
+
+def export_sequences(scenes: list[Scene], episodes: dict[str, list[Keyframe]], out: Path) -> tuple[int, Counter]:
+    """Write ``OUT/<image stem>/sequence.json`` and its PNG frames for every scene with an episode; returns
+    how many and the count of primitives MuBlE's vocabulary could not hold."""
+    from shopvrb2.io.muble_pose import KeyframePoser
+
+    written, dropped = 0, Counter()
+    posers: dict[tuple[str, int, int], KeyframePoser] = {}
+    try:
+        for scene in scenes:
+            keyframes = episodes.get(scene.scene_id)
+            if not keyframes:
+                continue
+            key = (scene.dataset, scene.camera.width, scene.camera.height)
+            if key not in posers:
+                posers[key] = KeyframePoser(*key)
+            doc, kept, left_out = sequence_to_muble(scene, keyframes, poser=posers[key])
+            dropped.update(left_out)
+            folder = Path(out) / Path(scene.image.path).stem
+            for n, k in enumerate(kept):
+                if k.image.bytes:
+                    atomic_write_bytes(folder / f"frame_{n:04d}.png", _png(k.image.bytes))
+            atomic_write_text(folder / "sequence.json", json.dumps(doc, indent=1, default=_json_default) + "\n")
+            written += 1
+    finally:
+        for poser in posers.values():
+            poser.close()
+    return written, dropped
 
 
 def _json_default(value):
