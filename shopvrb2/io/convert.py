@@ -67,6 +67,9 @@ def export_muble(root: Path | str, split: str, out: Path | str, include_private:
         report.sequences, dropped = export_sequences(scenes, load_sequences(root, split), out / "sequences")
         report.unexpressed += [f"{n} '{name}' keyframes have no MuBlE primitive: left out of sequence.json"
                                for name, n in sorted(dropped.items())]
+        if report.sequences and any(s.answer or (s.program and s.program[-1].type == "query_weight") for s in scenes):
+            report.unexpressed.append("weight readings in sequence.json are our noisy scale's (MuBlE's sim reads the "
+                                      "exact weight_gt): MuBlE's exact-equality answer check rejects most of them")
         if report.sequences:
             report.unexpressed.append("sequence.json gripper_body holds the Panda gripper's bodies (MuBlE records a "
                                       "Robotiq 85's); frames are PNG re-encodings of the keyframe images")

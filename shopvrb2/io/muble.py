@@ -430,7 +430,7 @@ def instruction_to_muble(scene: Scene, k: int, source: dict | None = None) -> di
     """One MuBlE instruction (CLEVR-IEP nodes ``type/input/input_value/output``, MuBlE's family names)."""
     source = source or {}
     template = FAMILY_TO_MUBLE.get(scene.family, scene.family)
-    return {"split": scene.split, "image_filename": scene.image.path,
+    return {"split": source.get("split", scene.split), "image_filename": scene.image.path,
             "image_index": source.get("image_index", scene.index), "instruction": scene.instruction,
             "program": [_muble_node(n, scene.program) for n in scene.program],
             "template_id": source.get("template_id", template),
@@ -523,7 +523,7 @@ def read_instructions(path: Path) -> list[MubleInstruction]:
                 "target": list(last.output) if is_action else [],
             }
             source = {key: item[key] for key in ("template_id", "task_id", "template_internal_idx",
-                                                  "template_overall_idx", "instruction_idx", "image_index")
+                                                  "template_overall_idx", "instruction_idx", "image_index", "split")
                       if key in item}
             out.append(MubleInstruction(str(item["image_filename"]), int(item["image_index"]), task, source, item))
         except KeyError as exc:
