@@ -216,11 +216,14 @@ def import_(
     dataset: DatasetOpt = "shop-vrb2",
     instructions: Annotated[Path | None, typer.Option(help="MuBlE instruction file (default: the one beside "
                                                       "the scenes).")] = None,
+    sequences: Annotated[Path | None, typer.Option(help="MuBlE sequence.json, or a folder of <scene>/sequence.json, "
+                                                   "to import as demonstrations (default: the dataset folder's "
+                                                   "sequences/).")] = None,
 ) -> None:
     """Import MuBlE / SHOP-VRB2 JSON into a shopvrb2 dataset folder: every instruction becomes an episode."""
     from shopvrb2.io.convert import import_muble
 
-    manifest, notes = import_muble(source, out, dataset=dataset, instructions=instructions)
+    manifest, notes = import_muble(source, out, dataset=dataset, instructions=instructions, sequences=sequences)
     console.print(f"imported {sum(manifest.counts.values())} episodes → {out} (" +
                   ", ".join(f"{k} {v}" for k, v in manifest.counts.items()) + ")", highlight=False, soft_wrap=True)
     for line in notes:

@@ -11,11 +11,12 @@ from pathlib import Path
 import shopvrb2
 from shopvrb2.errors import DatasetFileError, InvalidInputError
 from shopvrb2.io.dataset import load, load_episodes, load_sequences
-from shopvrb2.io.layout import atomic_write_text, claim_output, shard_path
+from shopvrb2.io.layout import atomic_write_text, claim_output, sequence_path, shard_path
 from shopvrb2.io.manifest import Manifest, ShardEntry, finish_dataset, read_manifest
 from shopvrb2.io.muble import export_scenes, instructions_to_muble, unexpressed_in_muble
 from shopvrb2.io.muble_source import SOURCE_FILE, read_source_layout, read_sources, write_sources
 from shopvrb2.io.shards import write_shard
+from shopvrb2.records import Keyframe
 
 _SPLIT_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 
@@ -64,20 +65,21 @@ def export_muble(root: Path | str, split: str, out: Path | str, include_private:
     if shards:
         from shopvrb2.io.muble_sequences import export_sequences
 
-        report.sequences, dropped = export_sequences(scenes, load_sequences(root, split), out / "sequences")
+        report.sequences, posed, dropped = export_sequences(scenes, load_sequences(root, split), out / "sequences", sources)
         report.unexpressed += [f"{n} '{name}' keyframes have no MuBlE primitive: left out of sequence.json"
                                for name, n in sorted(dropped.items())]
-        if report.sequences and any(s.answer or (s.program and s.program[-1].type == "query_weight") for s in scenes):
+        if posed and any(s.program and s.program[-1].type == "query_weight" for s in scenes):
             report.unexpressed.append("weight readings in sequence.json are our noisy scale's (MuBlE's sim reads the "
                                       "exact weight_gt): MuBlE's exact-equality answer check rejects most of them")
-        if report.sequences:
+        if posed:
             report.unexpressed.append("sequence.json gripper_body holds the Panda gripper's bodies (MuBlE records a "
                                       "Robotiq 85's); frames are PNG re-encodings of the keyframe images")
     return report
 
 
 def import_muble(source: Path | str, out: Path | str, dataset: str = "shop-vrb2", shard_size: int = 100,
-                 instructions: Path | str | None = None) -> tuple[Manifest, list[str]]:
+                 instructions: Path | str | None = None,
+                 sequences: Path | str | None = None) -> tuple[Manifest, list[str]]:
     """Turn MuBlE JSON (a dataset folder, a combined scenes file, a folder of per-scene files, or an
     instruction file beside its scenes) into a shopvrb2 dataset folder.
 
@@ -88,7 +90,8 @@ def import_muble(source: Path | str, out: Path | str, dataset: str = "shop-vrb2"
     notes on the import (one line each).
     """
     source, out = Path(source), Path(out)
-    layout = read_source_layout(source, dataset=dataset, instructions=Path(instructions) if instructions else None)
+    layout = read_source_layout(source, dataset=dataset, instructions=Path(instructions) if instructions else None,
+                                sequences=Path(sequences) if sequences else None)
     by_split: dict[str, list] = {}
     for scene in sorted(layout.episodes, key=lambda s: (s.split, s.index)):
         if not _SPLIT_NAME.match(scene.split):
@@ -96,10 +99,16 @@ def import_muble(source: Path | str, out: Path | str, dataset: str = "shop-vrb2"
         by_split.setdefault(scene.split, []).append(scene)
     settings = {"imported_from": source.name, "dataset": dataset, "shard_size": shard_size}
     claim_output(out, settings)
-    entries = []
+    entries, sequence_entries = [], []
     for split, items in by_split.items():
         chunks = [items[i : i + shard_size] for i in range(0, len(items), shard_size)]
         for k, chunk in enumerate(chunks):
+            keyframes = [kf for s in chunk for kf in layout.sequences.get(s.scene_id, [])]
+            if keyframes:
+                path = sequence_path(out, split, k, len(chunks))
+                sequence_entries.append(ShardEntry(path=path.relative_to(out).as_posix(), split=split,
+                                                   rows=len(keyframes), first_index=chunk[0].index,
+                                                   sha256=write_shard(path, keyframes, Keyframe)))
             path = shard_path(out, split, k, len(chunks))
             sha = write_shard(path, chunk)
             entries.append(ShardEntry(path=path.relative_to(out).as_posix(), split=split, rows=len(chunk),
@@ -107,7 +116,8 @@ def import_muble(source: Path | str, out: Path | str, dataset: str = "shop-vrb2"
     if layout.sources:
         write_sources(out, layout.sources)
     manifest = Manifest(shopvrb2_version=shopvrb2.__version__, dataset=dataset, seed=0, settings=settings,
-                        counts={s: len(v) for s, v in by_split.items()}, shards=entries)
+                        counts={s: len(v) for s, v in by_split.items()}, shards=entries,
+                        sequence_shards=sequence_entries)
     finish_dataset(out, manifest)
     families = Counter(s.family for s in layout.episodes if s.family)
     notes = [*layout.notes, "families: " + ", ".join(f"{k} {v}" for k, v in sorted(families.items()))] if families \

@@ -28,6 +28,7 @@ MUBLE_PRIMITIVE = {"approach": "approach_grasp", "close_gripper": "grasp", "open
                    "lower": "put_down", "move": "move", "START": "START"}
 FOLDED = {"weigh": "pick_up"}  # our primitive → the MuBlE primitive before it that carries its reading
 FULL_OPENING = 0.08
+KEPT_ROBOT_GT = ("grasped_obj_idx", "robot_body", "gripper_body", "robot_mask", "table_mask")  # kept by an import of MuBlE's files
 
 
 def _xyzw(q) -> list[float]:
@@ -50,31 +51,33 @@ def oriented_corners(record: SceneObject, state: ObjectState) -> list[list[float
     return [[round(float(v), 6) for v in c] for c in corners]
 
 
-def muble_steps(keyframes: list[Keyframe]) -> tuple[list[tuple[Keyframe, float, dict[int, float]]], Counter]:
-    """The keyframes MuBlE's vocabulary can express, each with its scale reading (g) and the weights
-    measured so far, and a count of the primitives left out. A ``weigh`` is folded into the ``pick_up``
-    keyframe before it."""
-    steps: list[tuple[Keyframe, float, dict[int, float]]] = []
+def muble_steps(keyframes: list[Keyframe]) -> tuple[list[tuple[Keyframe, float, list]], Counter]:
+    """The keyframes MuBlE's vocabulary can express, each with its scale reading (g) and every object's
+    measured weight (None until weighed), and a count of the primitives left out. A ``weigh`` is folded into
+    the ``pick_up`` keyframe before it: MuBlE reads the scale there."""
+    steps: list[tuple[Keyframe, float, list]] = []
     dropped: Counter = Counter()
-    measured: dict[int, float] = {}
     for k in keyframes:
         primitive = k.action.primitive
+        weights = [o.weight_g for o in k.objects]
         if primitive in FOLDED and steps and MUBLE_PRIMITIVE.get(steps[-1][0].action.primitive) == FOLDED[primitive]:
             if k.result.measured == "weight" and k.result.value is not None:
-                measured[k.action.target] = k.result.value
-                previous = steps[-1][0]
-                steps[-1] = (previous, k.result.value, dict(measured))
+                steps[-1] = (steps[-1][0], k.result.value, weights)
             continue
         if primitive not in MUBLE_PRIMITIVE:
             dropped[primitive] += 1
             continue
         held = any(o.in_gripper for o in k.objects)
-        steps.append((k, steps[-1][1] if steps and held else 0.0, dict(measured)))
+        if k.result.measured == "weight" and k.result.value is not None:  # a lift that read the scale (imported)
+            reading = k.result.value
+        else:
+            reading = steps[-1][1] if steps and held else 0.0
+        steps.append((k, reading, weights))
     return steps, dropped
 
 
-def _step(scene: Scene, keyframe: Keyframe, reading: float, measured: dict[int, float], gt: bool,
-          robot_gt: dict | None) -> dict:
+def _step(scene: Scene, keyframe: Keyframe, reading: float, weights: list, gt: bool, robot_gt: dict | None,
+          kept: dict | None) -> dict:
     a = keyframe.action
     name = MUBLE_PRIMITIVE[a.primitive]
     if name == "START" or name == "release":
@@ -83,7 +86,7 @@ def _step(scene: Scene, keyframe: Keyframe, reading: float, measured: dict[int, 
         target = a.side or (a.target if a.target >= 0 else None)
     held = next((o.index for o in keyframe.objects if o.in_gripper), None)
     robot = {"pos": list(keyframe.robot.eef_position), "ori": _xyzw(keyframe.robot.eef_orientation),
-             "gripper_action": round(1.0 - 2.0 * keyframe.robot.gripper_opening / FULL_OPENING, 4),
+             "gripper_action": 1.0 - 2.0 * keyframe.robot.gripper_opening / FULL_OPENING,
              "gripper_closed": held is not None, "weight_measurement": reading}
     if gt:
         robot["grasped_obj_idx"] = held
@@ -94,8 +97,9 @@ def _step(scene: Scene, keyframe: Keyframe, reading: float, measured: dict[int, 
     for i, (record, state) in enumerate(zip(scene.objects, keyframe.objects, strict=True)):
         node = _object_to_muble(record)
         node.pop("shopvrb2")
-        weight = measured.get(i)
-        node.update({"bbox": oriented_corners(record, state), "pos": list(state.position),
+        weight = weights[i]
+        corners = kept[("bbox" if gt else "belief_bbox")][i] if kept else oriented_corners(record, state)
+        node.update({"bbox": corners, "pos": list(state.position),
                      "ori": _xyzw(state.orientation), "in_hand": state.in_gripper, "raised": state.raised,
                      "approached": state.approached, "gripper_over": state.gripper_over,
                      "weight": (record.weight_g if gt else weight) if weight is not None else None})
@@ -115,21 +119,32 @@ def muble_task(scene: Scene) -> dict:
     return {"task": scene.program[-1].type if scene.program else "", "target": [list(scene.answer)]}
 
 
-def sequence_to_muble(scene: Scene, keyframes: list[Keyframe], outcome: int | None = None,
-                      poser=None) -> tuple[dict, list[Keyframe], Counter]:
+def sequence_to_muble(scene: Scene, keyframes: list[Keyframe], outcome: int | None = None, poser=None,
+                      source: dict | None = None) -> tuple[dict, list[Keyframe], Counter]:
     """The MuBlE ``sequence.json`` document of one episode, the keyframes it keeps (frame n = the n-th) and
     the primitives it left out. ``poser`` (:class:`shopvrb2.io.muble_pose.KeyframePoser`) adds the robot
-    bodies and masks of ``observations_gt``; ``outcome`` is MuBlE's InferenceCode, if known."""
+    bodies and masks of ``observations_gt``; ``outcome`` is MuBlE's InferenceCode, if known. ``source`` is
+    what an import of a MuBlE sequence kept (muble_sequence_import), given back here."""
     steps, dropped = muble_steps(keyframes)
+    kept_steps = (source or {}).get("steps") or []
+    if len(kept_steps) != len(steps):
+        kept_steps = [None] * len(steps)
     stem = Path(scene.image.path).stem
     observations, observations_gt = [], []
-    for k, reading, measured in steps:
-        robot_gt = poser.robot_gt(scene, k) if poser is not None else None
-        observations.append(_step(scene, k, reading, measured, gt=False, robot_gt=None))
-        observations_gt.append(_step(scene, k, reading, measured, gt=True, robot_gt=robot_gt))
+    for (k, reading, weights), kept in zip(steps, kept_steps, strict=True):
+        if kept is not None:
+            reading = kept["weight_measurement"]
+            robot_gt = {key: kept[key] for key in KEPT_ROBOT_GT if key in kept}
+        else:
+            robot_gt = poser.robot_gt(scene, k) if poser is not None and k.robot.arm_qpos else None
+        observations.append(_step(scene, k, reading, weights, gt=False, robot_gt=None, kept=kept))
+        observations_gt.append(_step(scene, k, reading, weights, gt=True, robot_gt=robot_gt, kept=kept))
+    paths = (source or {}).get("image_paths")
     doc = {"info": {"image_filename": scene.image.path, "instruction": scene.instruction, "task": muble_task(scene)},
            "observations": observations, "observations_gt": observations_gt,
-           "image_paths": [f"./{stem}/frame_{n:04d}.png" for n in range(len(steps))], "result": outcome}
+           "image_paths": paths if paths and len(paths) == len(steps)
+           else [f"./{stem}/frame_{n:04d}.png" for n in range(len(steps))],
+           "result": (source or {}).get("result", outcome)}
     return doc, [k for k, _, _ in steps], dropped
 
 
@@ -143,22 +158,27 @@ def _png(image: bytes) -> bytes:
     return buf.tobytes()
 
 
-def export_sequences(scenes: list[Scene], episodes: dict[str, list[Keyframe]], out: Path) -> tuple[int, Counter]:
+def export_sequences(scenes: list[Scene], episodes: dict[str, list[Keyframe]], out: Path,
+                     sources: dict[str, dict] | None = None) -> tuple[int, int, Counter]:
     """Write ``OUT/<image stem>/sequence.json`` and its PNG frames for every scene with an episode; returns
-    how many and the count of primitives MuBlE's vocabulary could not hold."""
+    how many, how many were posed from our recorded state (not an imported MuBlE recording) and the count of
+    primitives MuBlE's vocabulary could not hold. ``sources``: what an import kept."""
     from shopvrb2.io.muble_pose import KeyframePoser
 
-    written, dropped = 0, Counter()
+    written, posed, dropped = 0, 0, Counter()
     posers: dict[tuple[str, int, int], KeyframePoser] = {}
     try:
         for scene in scenes:
             keyframes = episodes.get(scene.scene_id)
             if not keyframes:
                 continue
-            key = (scene.dataset, scene.camera.width, scene.camera.height)
-            if key not in posers:
-                posers[key] = KeyframePoser(*key)
-            doc, kept, left_out = sequence_to_muble(scene, keyframes, poser=posers[key])
+            source = (sources or {}).get(scene.scene_id, {}).get("sequence")
+            poser = None
+            if source is None and keyframes[0].robot.arm_qpos:  # a recorded state to pose the robot from
+                key = (scene.dataset, scene.camera.width, scene.camera.height)
+                poser = posers[key] = posers.get(key) or KeyframePoser(*key)
+                posed += 1
+            doc, kept, left_out = sequence_to_muble(scene, keyframes, poser=poser, source=source)
             dropped.update(left_out)
             folder = Path(out) / Path(scene.image.path).stem
             for n, k in enumerate(kept):
@@ -169,7 +189,7 @@ def export_sequences(scenes: list[Scene], episodes: dict[str, list[Keyframe]], o
     finally:
         for poser in posers.values():
             poser.close()
-    return written, dropped
+    return written, posed, dropped
 
 
 def _json_default(value):

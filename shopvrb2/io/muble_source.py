@@ -27,7 +27,8 @@ from shopvrb2.io.muble import (
     scene_from_doc,
     scene_to_muble,
 )
-from shopvrb2.records import Scene
+from shopvrb2.io.muble_sequence_import import find_sequences, keyframes_from_muble, read_sequence
+from shopvrb2.records import Keyframe, Scene
 
 SOURCE_FILE = "muble-source.json"
 _FLOAT_TOLERANCE = 1e-9
@@ -40,6 +41,7 @@ class SourceLayout:
     episodes: list[Scene]
     sources: dict[str, dict] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    sequences: dict[str, list[Keyframe]] = field(default_factory=dict)  # scene id → demonstration keyframes
 
 
 def _load_json(path: Path) -> Any:
@@ -104,9 +106,11 @@ def locate(source: Path, instructions: Path | None) -> tuple[Path, Path | None]:
     return source, found
 
 
-def read_source_layout(source: Path, dataset: str = "shop-vrb2", instructions: Path | None = None) -> SourceLayout:
-    """Every scene and instruction of a MuBlE source as episodes. An instruction whose scene is not in the
-    source raises :class:`DatasetFileError` (an instruction is never dropped)."""
+def read_source_layout(source: Path, dataset: str = "shop-vrb2", instructions: Path | None = None,
+                       sequences: Path | None = None) -> SourceLayout:
+    """Every scene and instruction of a MuBlE source as episodes, with the recorded sequences (``sequences``,
+    or a dataset folder's ``sequences/``) as their demonstrations. An instruction whose scene, or a sequence
+    whose episode, is not in the source raises :class:`DatasetFileError` (nothing is dropped)."""
     scenes_path, instructions_path = locate(Path(source), instructions)
     docs = read_scene_docs(scenes_path)
     scenes = [scene_from_doc(file, i, d, dataset) for file, i, d in docs]
@@ -157,7 +161,34 @@ def read_source_layout(source: Path, dataset: str = "shop-vrb2", instructions: P
         notes.append("family names mapped: " + ", ".join(f"{k} → {FAMILY_FROM_MUBLE[k]} ({v})"
                                                         for k, v in sorted(mapped.items())))
     notes += round_trip_notes(episodes, sources, raw, items)
-    return SourceLayout(episodes, sources, notes)
+    layout = SourceLayout(episodes, sources, notes)
+    if sequences is None and Path(source).is_dir():
+        folder = Path(source) / "sequences"
+        sequences = folder if folder.is_dir() else (Path(source) if find_sequences(Path(source)) else None)
+    if sequences is not None:
+        _attach_sequences(layout, find_sequences(sequences), sequences)
+    return layout
+
+
+def _attach_sequences(layout: SourceLayout, paths: list[Path], where: Path) -> None:
+    if not paths:
+        raise DatasetFileError(f"{where}: no sequence.json files (expected <scene>/sequence.json)")
+    by_task = {(e.image.path, e.instruction): e for e in layout.episodes}
+    for path in paths:
+        doc = read_sequence(path)
+        info = doc["info"]
+        episode = by_task.get((info.get("image_filename"), info.get("instruction")))
+        if episode is None:
+            raise DatasetFileError(f"{path}: records {info.get('instruction')!r} on {info.get('image_filename')}, "
+                                   "which no imported episode has; import its scenes and instruction file too")
+        if episode.scene_id in layout.sequences:
+            raise DatasetFileError(f"{path}: a second sequence of the episode {episode.scene_id}")
+        keyframes, kept = keyframes_from_muble(doc, episode, path)
+        layout.sequences[episode.scene_id] = keyframes
+        layout.sources.setdefault(episode.scene_id, {})["sequence"] = kept
+    steps = sum(len(v) for v in layout.sequences.values())
+    layout.notes.append(f"{len(paths)} sequences ({steps} steps) imported as demonstrations; MuBlE records no "
+                        "joint angles, wrist force, sim time or depth: arm_qpos is [], the others 0 or empty")
 
 
 def _differs(a: Any, b: Any) -> bool:

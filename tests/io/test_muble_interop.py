@@ -19,6 +19,7 @@ from pycocotools import mask as mask_utils
 
 import shopvrb2
 from shopvrb2.io.convert import export_muble, import_muble
+from shopvrb2.io.dataset import load_sequences
 from shopvrb2.io.muble_source import field_differences
 from shopvrb2.io.muble_spec import INSTRUCTION_READS, MUBLE_ACTIONS, SCENE_READS, SEQUENCE_READS, problems
 
@@ -282,3 +283,29 @@ def test_mubles_own_code_reads_and_runs_the_export(exported, muble_code):
         done = muble_code.replay(seq, by_image[seq["info"]["image_filename"]])
         if not seq["info"]["task"]["task"].startswith("query"):  # answers: MuBlE compares noisy readings exactly
             assert done, f"{name}: MuBlE's _check_task_completion says the task is not done"
+
+
+def test_sequences_import_as_demonstrations_and_export_back_unchanged(tmp_path):
+    out = cli("import", str(INPUT), "--sequences", str(SEQUENCES), "--out", str(tmp_path / "ours"))
+    assert out.returncode == 0, out.stderr
+    assert "2 sequences" in out.stdout and "arm_qpos" in out.stdout  # what MuBlE does not record, said
+    demos = load_sequences(tmp_path / "ours", "demo")
+    stack = demos["NS_AP_demo_000006"]
+    assert [k.action.primitive for k in stack] == ["START", "move", "approach", "close_gripper", "lift", "move",
+                                                   "lower", "open_gripper"]
+    weighing = demos["NS_AP_demo_000000"]
+    assert weighing[-1].result.measured == "weight" and weighing[-1].result.value == 123.3  # read at pick_up
+    export_muble(tmp_path / "ours", "demo", tmp_path / "back")
+    for name in ("NS_AP_demo_000000", "NS_AP_demo_000006"):
+        original = read(SEQUENCES / name / "sequence.json")
+        back = read(tmp_path / "back" / "sequences" / name / "sequence.json")
+        assert field_differences(original, back) == [], name
+
+
+def test_a_sequence_of_an_unknown_episode_is_an_error(tmp_path):
+    seq = read(SEQUENCES / "NS_AP_demo_000006" / "sequence.json")
+    seq["info"]["instruction"] = "Juggle the bowls."
+    (tmp_path / "seqs" / "x").mkdir(parents=True)
+    (tmp_path / "seqs" / "x" / "sequence.json").write_text(json.dumps(seq))
+    out = cli("import", str(INPUT), "--sequences", str(tmp_path / "seqs"), "--out", str(tmp_path / "d"))
+    assert out.returncode == 2 and "Juggle the bowls." in out.stderr and not (tmp_path / "d").exists()
