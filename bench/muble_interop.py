@@ -106,6 +106,25 @@ def round_trip(demo: Path, out: Path) -> Counter:
     return counts
 
 
+def sequence_round_trip(demo_repo: Path | None, out: Path) -> Counter:
+    """MuBlE's recorded sequences imported with their scenes and exported back (all 10 when the checkout is
+    given, else the 2 in tests/data), every MuBlE field compared."""
+    counts: Counter = Counter()
+    source = (demo_repo / "demo_output" / "sequence_generation") if demo_repo else None
+    source = source if source and source.is_dir() else Path(__file__).resolve().parents[1] / "tests/data/muble" \
+        / "demo_output" / "sequence_generation"
+    inputs = Path(__file__).resolve().parents[1] / "tests/data/muble/demo/demo_input"
+    import_muble(inputs, out / "seq-import", sequences=source)
+    export_muble(out / "seq-import", "demo", out / "seq-export")
+    for path in sorted(source.glob("*/sequence.json")):
+        original = json.loads(path.read_text())
+        back = json.loads((out / "seq-export" / "sequences" / path.parent.name / "sequence.json").read_text())
+        counts["sequences compared"] += 1
+        counts["sequence steps"] += len(original["observations"])
+        counts["sequence fields lost"] += len(field_differences(original, back))
+    return counts
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("dataset", type=Path)
@@ -119,9 +138,10 @@ def main() -> None:
         folder = args.out / f"export-{split}"
         export_muble(args.dataset, split, folder, include_private=private)
         print(split, dict(sorted(judge_export(code, folder, split).items())))
-    print("MuBlE demo exported back:", dict(sorted(judge_export(code, args.out / "export-0", "demo").items()))
-          if (args.out / "export-0").exists() else "")
     print("round trip", dict(sorted(round_trip(args.demo, args.out).items())))
+    print("MuBlE demo exported back:", dict(sorted(judge_export(code, args.out / "export-0", "demo").items())))
+    print("sequence round trip", dict(sorted(sequence_round_trip(root, args.out).items())))
+    print("MuBlE sequences exported back:", dict(sorted(judge_export(code, args.out / "seq-export", "demo").items())))
 
 
 if __name__ == "__main__":
