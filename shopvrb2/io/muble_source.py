@@ -173,7 +173,10 @@ def read_source_layout(source: Path, dataset: str = "shop-vrb2", instructions: P
 def _attach_sequences(layout: SourceLayout, paths: list[Path], where: Path) -> None:
     if not paths:
         raise DatasetFileError(f"{where}: no sequence.json files (expected <scene>/sequence.json)")
+    from shopvrb2.io.muble_sequences import sequence_to_muble
+
     by_task = {(e.image.path, e.instruction): e for e in layout.episodes}
+    changed: Counter = Counter()
     for path in paths:
         doc = read_sequence(path)
         info = doc["info"]
@@ -186,9 +189,13 @@ def _attach_sequences(layout: SourceLayout, paths: list[Path], where: Path) -> N
         keyframes, kept = keyframes_from_muble(doc, episode, path)
         layout.sequences[episode.scene_id] = keyframes
         layout.sources.setdefault(episode.scene_id, {})["sequence"] = kept
+        back, _, _ = sequence_to_muble(episode, keyframes, source=kept)
+        changed.update(set(field_differences(doc, back)))
     steps = sum(len(v) for v in layout.sequences.values())
     layout.notes.append(f"{len(paths)} sequences ({steps} steps) imported as demonstrations; MuBlE records no "
                         "joint angles, wrist force, sim time or depth: arm_qpos is [], the others 0 or empty")
+    layout.notes += [f"round trip: sequence {p} changes in {n} files" for p, n in sorted(changed.items())] or [
+        "round trip of the sequences: every MuBlE field comes back unchanged"]
 
 
 def _differs(a: Any, b: Any) -> bool:

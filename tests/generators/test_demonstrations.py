@@ -91,11 +91,12 @@ def test_demonstrations_export_as_muble_sequence_json(small_dataset, tmp_path):
     folder = tmp_path / "sequences" / scene.scene_id
     doc = json.loads((folder / "sequence.json").read_text())
     steps = load_sequences(small_dataset, "train")[scene.scene_id]
-    assert len(doc["observations"]) == len(doc["observations_gt"]) == len(doc["image_paths"]) == len(steps)
+    kept = [k for k in steps if k.action.primitive != "weigh"]  # MuBlE reads the scale at pick_up
+    assert len(doc["observations"]) == len(doc["observations_gt"]) == len(doc["image_paths"]) == len(kept)
     assert doc["observations"][0]["robot"]["action"] == ["START", None]
     assert len(doc["observations"][0]["objects"][0]["bbox"]) == 8
-    assert doc["image_paths"][0] == f"./{scene.scene_id}/frame_0000.jpg"
-    assert (folder / "frame_0000.jpg").read_bytes()[:3] == b"\xff\xd8\xff"  # JPEG keyframes by default
+    assert doc["image_paths"][0] == f"./{scene.scene_id}/frame_0000.png"
+    assert (folder / "frame_0000.png").read_bytes()[:4] == b"\x89PNG"  # JPEG keyframes, re-encoded as MuBlE's PNG
     assert doc["info"]["instruction"] == scene.instruction
 
 

@@ -173,6 +173,11 @@ def test_the_export_lists_what_mubles_format_cannot_hold(exported):
     assert any("Panda gripper" in line for line in lines) and any("stiffness" in line for line in lines)
 
 
+def test_an_unknown_export_format_is_one_line(small_dataset, tmp_path):
+    out = cli("export", str(small_dataset), "--format", "lerobot", "--out", str(tmp_path / "x"))
+    assert out.returncode == 2 and "--format" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+
+
 def test_a_private_split_is_refused_without_include_private(small_dataset, tmp_path):
     refused = cli("export", str(small_dataset), "--split", "test", "--out", str(tmp_path / "x"))
     assert refused.returncode == 2 and "--include-private" in refused.stderr
@@ -289,6 +294,7 @@ def test_sequences_import_as_demonstrations_and_export_back_unchanged(tmp_path):
     out = cli("import", str(INPUT), "--sequences", str(SEQUENCES), "--out", str(tmp_path / "ours"))
     assert out.returncode == 0, out.stderr
     assert "2 sequences" in out.stdout and "arm_qpos" in out.stdout  # what MuBlE does not record, said
+    assert "round trip of the sequences: every MuBlE field comes back unchanged" in out.stdout
     demos = load_sequences(tmp_path / "ours", "demo")
     stack = demos["NS_AP_demo_000006"]
     assert [k.action.primitive for k in stack] == ["START", "move", "approach", "close_gripper", "lift", "move",
