@@ -115,6 +115,10 @@ def read_source_layout(source: Path, dataset: str = "shop-vrb2", instructions: P
     docs = read_scene_docs(scenes_path)
     scenes = [scene_from_doc(file, i, d, dataset) for file, i, d in docs]
     raw = {s.image.path: d for s, (_, _, d) in zip(scenes, docs, strict=True)}
+    if len(raw) < len(scenes):
+        twice = Counter(s.image.path for s in scenes).most_common(1)[0][0]
+        raise DatasetFileError(f"{scenes_path}: two scenes share image_filename {twice!r}; MuBlE pairs instructions "
+                               "with scenes by it, so each scene needs its own")
     items = read_instructions(instructions_path) if instructions_path else []
     by_image: dict[str, list[MubleInstruction]] = {}
     known = {s.image.path for s in scenes}

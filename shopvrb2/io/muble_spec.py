@@ -2,7 +2,7 @@
 
 Each entry names the MuBlE file and function that reads the field (repository ``michaal94/MuBlE``, commit
 4fae182). :func:`problems` checks a document against them, so an export can be judged without MuBlE's code;
-``tests/io/test_muble_code.py`` additionally runs MuBlE's own functions when a checkout is available.
+``tests/io/test_muble_interop.py`` also runs MuBlE's own functions when a checkout is available.
 
 Path syntax: ``a.b`` is a key, ``a[]`` every element of a list, ``a[0]`` / ``a[-1]`` one element.
 """

@@ -220,6 +220,15 @@ def test_an_instruction_without_its_scene_is_an_error_not_a_silent_drop(tmp_path
     assert len(out.stderr.strip().splitlines()) == 1 and not (tmp_path / "d").exists()
 
 
+def test_two_scenes_with_one_image_name_are_an_error(tmp_path):
+    folder = tmp_path / "scenes"
+    folder.mkdir()
+    for name in ("a.json", "b.json"):
+        (folder / name).write_text((INPUT / "scenes" / "NS_AP_demo_000000.json").read_text())
+    out = cli("import", str(folder), "--out", str(tmp_path / "d"))
+    assert out.returncode == 2 and "NS_AP_demo_000000.png" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+
+
 def test_a_sequence_file_alone_says_what_to_import(tmp_path):
     out = cli("import", str(SEQUENCES / "NS_AP_demo_000000" / "sequence.json"), "--out", str(tmp_path / "d"))
     assert out.returncode == 2 and "sequence.json" in out.stderr and "missing field" not in out.stderr
