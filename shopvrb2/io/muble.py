@@ -458,7 +458,7 @@ def unexpressed_in_muble(scenes: list[Scene]) -> list[str]:
     families = sorted({s.family for s in scenes if s.family and s.family not in _MUBLE_TASK})
     for family in families:
         n = sum(s.family == family for s in scenes)
-        lines.append(f"family {family!r} ({n} episodes) has no MuBlE template: written with our family name "
+        lines.append(f"family {family!r} ({n} episode{'s' if n != 1 else ''}) has no MuBlE template: written with our family name "
                      "and program; MuBlE's executor cannot run it")
     nodes = sorted({n.type for s in scenes for n in s.program} - _MUBLE_NODES)
     if nodes:
