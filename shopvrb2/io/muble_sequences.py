@@ -13,7 +13,6 @@ primitive and is left out, and said so. Objects carry the scene-object fields pl
 from __future__ import annotations
 
 import json
-import math
 from collections import Counter
 from pathlib import Path
 
@@ -21,7 +20,7 @@ import cv2
 import numpy as np
 
 from shopvrb2.io.layout import atomic_write_bytes, atomic_write_text
-from shopvrb2.io.muble import _object_to_muble
+from shopvrb2.io.muble import _object_to_muble, _quat_to_mat
 from shopvrb2.records import Keyframe, ObjectState, Scene, SceneObject
 
 MUBLE_PRIMITIVE = {"approach": "approach_grasp", "close_gripper": "grasp", "open_gripper": "release", "lift": "pick_up",
@@ -41,12 +40,7 @@ def oriented_corners(record: SceneObject, state: ObjectState) -> list[list[float
     hx, hy, hz = record.bbox[0] / 2, record.bbox[1] / 2, record.bbox[2]
     local = np.array([[hx, hy, 0], [-hx, hy, 0], [-hx, -hy, 0], [hx, -hy, 0],
                       [hx, hy, hz], [-hx, hy, hz], [-hx, -hy, hz], [hx, -hy, hz]])
-    w, x, y, z = (float(v) for v in state.orientation)
-    n = math.sqrt(w * w + x * x + y * y + z * z) or 1.0
-    w, x, y, z = w / n, x / n, y / n, z / n
-    rot = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                    [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                    [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    rot = _quat_to_mat(np.asarray(state.orientation, dtype=np.float64))
     corners = local @ rot.T + np.asarray(state.position)
     return [[round(float(v), 6) for v in c] for c in corners]
 
