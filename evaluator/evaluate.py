@@ -276,6 +276,7 @@ def run_chunk(task: ChunkTask) -> ChunkOutput:
     budgets = Budgets(max_primitives=config.max_primitives)
     output = ChunkOutput([], [])
     for scene in task.scenes:
+        scene = scene.model_copy(update={"camera": scene.camera.resized(*config.frame_size)})  # the frames sent
         seed = episode_seed(config.seed, scene.index)
         disturbance = disturbance_for(scene.index, seed) if config.disturb else None
         recorder = _Recorder(frames) if config.record else None

@@ -93,6 +93,13 @@ class Camera(Record):
     orientation: Quat = Field(description="camera-to-world rotation, wxyz")
     world_to_camera: list[float] = Field(description="4x4 row-major extrinsic matrix (OpenCV axes: x right, y down, z forward)")
 
+    def resized(self, width: int, height: int) -> Camera:
+        """The same camera rendering ``width`` x ``height`` images: the focal lengths and principal point
+        scale with the image (pixel ``(u, v)`` back-projects to ``((u - cx) z / fx, (v - cy) z / fy, z)``)."""
+        sx, sy = width / self.width, height / self.height
+        return self.model_copy(update={"width": width, "height": height, "fx": self.fx * sx, "fy": self.fy * sy,
+                                       "cx": self.cx * sx, "cy": self.cy * sy})
+
 
 class Directions(Record):
     """Unit vectors of the scene directions as seen from the camera (SHOP-VRB2 ``directions``)."""

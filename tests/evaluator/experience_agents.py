@@ -1,0 +1,40 @@
+"""Agents for the agent-experience tests (loaded by file path): each records or does one thing."""
+
+from __future__ import annotations
+
+from shopvrb2.evaluator.protocol import answer, give_up, primitive
+
+
+class Records:
+    """Keeps what it was told (inline runs only), then gives up at once."""
+
+    seen: list = []
+
+    def reset(self, episode):
+        Records.seen.append(episode)
+
+    def act(self, observation):
+        Records.seen.append(observation)
+        return give_up("recognition_error")
+
+
+class AnswersAList:
+    """Answers with a list, as ``answer([a, b])``."""
+
+    def reset(self, episode):
+        pass
+
+    def act(self, observation):
+        return answer([1.0, 2.0])
+
+
+class MovesToObject17:
+    """Moves to an object that does not exist, then stops on the result it got."""
+
+    def reset(self, episode):
+        self.results = []
+
+    def act(self, observation):
+        if observation.result is not None:
+            return give_up("program_error")
+        return primitive("move", 17)

@@ -1,0 +1,62 @@
+"""What an agent author relies on: the documented camera, answer forms, and results that explain themselves."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from shopvrb2.evaluator import evaluate as evaluation
+from shopvrb2.evaluator.evaluate import ChunkTask, EvaluationConfig, run_chunk
+from shopvrb2.io.dataset import load_episodes
+
+AGENTS = Path(__file__).with_name("experience_agents.py")
+
+
+def spec(name: str) -> str:
+    return f"{AGENTS}:{name}"
+
+
+@pytest.fixture(scope="module")
+def scenes(small_dataset):
+    return load_episodes(small_dataset, "train", images=False)
+
+
+def test_a_mask_centre_back_projects_onto_its_object_with_the_delivered_intrinsics(small_dataset, scenes):
+    scene = scenes[0]
+    config = EvaluationConfig(agent=spec("Records"), root=str(small_dataset), split="train", track="vision",
+                              isolation="inline")
+    run_chunk(ChunkTask(config, [scene], {}))
+    recorder = sys.modules["shopvrb2_agent_experience_agents"].Records
+    info, observation = recorder.seen[-2:]
+    camera = info.camera
+    rgb = cv2.imdecode(np.frombuffer(observation.rgb, np.uint8), cv2.IMREAD_COLOR)
+    depth = cv2.imdecode(np.frombuffer(observation.depth, np.uint8), cv2.IMREAD_UNCHANGED)
+    assert (camera.width, camera.height) == (rgb.shape[1], rgb.shape[0]) == (depth.shape[1], depth.shape[0])
+    assert depth.dtype == np.uint16
+
+    sim = evaluation.worker_simulation(scene.dataset)  # the state the agent saw: gave up before any primitive
+    frames = evaluation._frames(scene.dataset, config.frame_size)
+    instance = frames.renderer.instances_of(frames.renderer.geom_ids(sim.render_data()))
+    on_object = [_lands_on(camera, depth, instance == slot, sim.aabb(i)) for i, slot in enumerate(sim.render_slots)
+                 if scene.objects[i].rgba[3] == 1.0]  # depth sees through glass (alpha 0.35), as a real one does
+    assert sum(x is True for x in on_object) >= 2 and False not in on_object
+    # the dataset's own camera (the 640x480 scene image) is not the frames': it puts the points elsewhere
+    assert False in [_lands_on(scene.camera, depth, instance == slot, sim.aabb(i)) for i, slot in enumerate(sim.render_slots)]
+
+
+def _lands_on(camera, depth, mask, aabb) -> bool | None:
+    """Whether the mask pixel nearest the mask centre back-projects into the object's box (+2 cm); None when
+    too little of the object is visible."""
+    vs, us = np.nonzero(mask & (depth > 0))
+    if len(us) < 50:
+        return None
+    k = np.argmin((us - us.mean()) ** 2 + (vs - vs.mean()) ** 2)
+    u, v, z = us[k], vs[k], depth[vs[k], us[k]] / 1000.0
+    point_camera = np.array([(u - camera.cx) * z / camera.fx, (v - camera.cy) * z / camera.fy, z, 1.0])
+    point = (np.linalg.inv(np.asarray(camera.world_to_camera).reshape(4, 4)) @ point_camera)[:3]
+    lo, hi = aabb
+    return bool(np.all(point >= lo - 0.02) and np.all(point <= hi + 0.02))
