@@ -14,8 +14,10 @@ An agent is any object with two methods::
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any, Protocol, runtime_checkable
 
+import numpy as np
 from pydantic import ValidationError
 
 from shopvrb2.evaluator.codes import GIVE_UP_CODES
@@ -41,9 +43,11 @@ def primitive(name: str, target: int = -1, side: str = "", estimate: TargetEstim
                        estimate=TargetEstimate.model_validate(estimate) if isinstance(estimate, dict) else estimate)
 
 
-def answer(*values: float) -> AgentAction:
-    """Answer a query (grams for weight queries, in object order for several objects)."""
-    return AgentAction(kind="answer", values=[float(v) for v in values])
+def answer(*values: float | Sequence[float]) -> AgentAction:
+    """Answer a query (grams for weight queries, in object order for several objects): ``answer(310.0)``,
+    ``answer(120.5, 98.0)`` and ``answer([120.5, 98.0])`` are the same kinds of answer."""
+    flat = [v for value in values for v in (value if isinstance(value, Sequence | np.ndarray) and not isinstance(value, str) else (value,))]
+    return AgentAction(kind="answer", values=[float(v) for v in flat])
 
 
 def done() -> AgentAction:

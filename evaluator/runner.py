@@ -162,13 +162,30 @@ def _to_sim_action(sim: Simulation, action: AgentAction) -> tuple[Action, PoseEs
 def _execute(sim: Simulation, action: AgentAction) -> PrimitiveResult:
     sim_action, estimate = _to_sim_action(sim, action)
     if estimate is not None and sim_action.target < 0 and action.primitive in ("move", "approach"):
-        return PrimitiveResult(success=False, reason="bad_target")
+        return PrimitiveResult(success=False, reason="bad_target", detail=_bad_target(sim, action))
     if estimate is not None and sim_action.target >= 0:
         sim.estimates[sim_action.target] = estimate
     try:
-        return execute(sim, sim_action)
+        result = execute(sim, sim_action)
     finally:
         sim.estimates.clear()
+    if result.reason == "bad_target" and not result.detail:
+        result = result.model_copy(update={"detail": _bad_target(sim, action)})
+    return result
+
+
+def _bad_target(sim: Simulation, action: AgentAction) -> str:
+    """Why a primitive's target is not one, in words the agent can act on."""
+    if action.estimate is not None:
+        x, y = action.estimate.position[:2]
+        return f"no object's footprint (grown by {ASSOCIATION_MARGIN * 100:g} cm) holds the estimate at ({x:.3f}, {y:.3f})"
+    if action.target >= sim.count:
+        return f"no object {action.target}: this scene has objects 0-{sim.count - 1}"
+    if action.target >= 0 and action.target == sim.held_object():
+        return f"object {action.target} is the one held: move it over another object or to a side"
+    if action.target < 0 and not action.side:
+        return f"{action.primitive} needs a target object" + (" or a side" if action.primitive == "move" else "")
+    return f"{action} cannot be done with this target"
 
 
 def _finish(scene: Scene, action: AgentAction, sim: Simulation) -> tuple[ExitCode, str]:
@@ -233,7 +250,9 @@ def _loop(sim, scene, agent, track, seed, budgets, disturbance, frames, dataset_
             key = (str(action), action.estimate, _state_key(sim))
             tally.seen[key] += 1
             if tally.seen[key] >= budgets.loop_repeats:
-                return ExitCode.LOOP_DETECTED, f"{action} from the same state {budgets.loop_repeats} times"
+                last = observation.result
+                why = f" (its result: {last.reason}{': ' + last.detail if last.detail else ''})" if last and last.reason else ""
+                return ExitCode.LOOP_DETECTED, f"{action} from the same state {budgets.loop_repeats} times{why}"
             if disturbance is not None:
                 disturbance.before_primitive(sim, action, step)
             result = _execute(sim, action)

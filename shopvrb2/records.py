@@ -203,6 +203,7 @@ class PrimitiveResult(Record):
     measured: str = Field("", description="'weight' (grams) or 'stiffness' (N/m) when the primitive measured one")
     value: float | None = Field(None, description="the measurement")
     control_steps: int = Field(0, description="20 Hz control steps used")
+    detail: str = Field("", description="a failure in words, e.g. 'no object 17: this scene has objects 0-3'")
 
 
 class RobotState(Record):

@@ -31,10 +31,23 @@ class AnswersAList:
 class MovesToObject17:
     """Moves to an object that does not exist, then stops on the result it got."""
 
+    last_result = None
+
     def reset(self, episode):
-        self.results = []
+        pass
 
     def act(self, observation):
         if observation.result is not None:
+            self.last_result = observation.result
             return give_up("program_error")
+        return primitive("move", 17)
+
+
+class RetriesObject17:
+    """Moves to a missing object again and again."""
+
+    def reset(self, episode):
+        pass
+
+    def act(self, observation):
         return primitive("move", 17)

@@ -60,3 +60,44 @@ def _lands_on(camera, depth, mask, aabb) -> bool | None:
     point = (np.linalg.inv(np.asarray(camera.world_to_camera).reshape(4, 4)) @ point_camera)[:3]
     lo, hi = aabb
     return bool(np.all(point >= lo - 0.02) and np.all(point <= hi + 0.02))
+
+
+def test_answer_takes_a_list_or_several_values():
+    from shopvrb2.evaluator.protocol import answer, parse_action
+
+    assert answer([120.5, 98.0]) == answer(120.5, 98.0) == parse_action({"answer": [120.5, 98.0]}, "state")
+    assert answer(np.array([1.0, 2.0])).values == [1.0, 2.0] and answer(310).values == [310.0]
+
+
+def test_an_agent_answering_with_a_list_is_judged_not_crashed(small_dataset, scenes):
+    from shopvrb2.evaluator.runner import InProcessAgent, run_episode
+
+    scene = next(s for s in scenes if s.family == "measure_weight_multi")
+    sim = evaluation.worker_simulation(scene.dataset)
+    from shopvrb2.evaluator.loading import load_agent_factory
+
+    result, _ = run_episode(sim, scene, InProcessAgent(load_agent_factory(spec("AnswersAList"))()), track="state", seed=1)
+    assert result.code == "incorrect_answer" and result.answer == [1.0, 2.0], result.detail
+
+
+def test_a_move_to_a_missing_object_is_a_bad_target_naming_the_index(scenes):
+    from shopvrb2.evaluator.loading import load_agent_factory
+    from shopvrb2.evaluator.runner import InProcessAgent, run_episode
+
+    scene = scenes[0]
+    sim = evaluation.worker_simulation(scene.dataset)
+    agent = load_agent_factory(spec("MovesToObject17"))()
+    result, log = run_episode(sim, scene, InProcessAgent(agent), track="state", seed=1)
+    assert result.code == "program_error" and result.primitives == 1  # the agent saw why and stopped
+    observed = agent.last_result
+    assert observed.reason == "bad_target" and f"no object 17: this scene has objects 0-{len(scene.objects) - 1}" == observed.detail
+
+
+def test_retrying_a_missing_object_ends_as_a_loop_that_says_why(scenes):
+    from shopvrb2.evaluator.loading import load_agent_factory
+    from shopvrb2.evaluator.runner import InProcessAgent, run_episode
+
+    scene = scenes[0]
+    sim = evaluation.worker_simulation(scene.dataset)
+    result, _ = run_episode(sim, scene, InProcessAgent(load_agent_factory(spec("RetriesObject17"))()), track="state", seed=1)
+    assert result.code == "loop_detected" and "bad_target: no object 17" in result.detail
