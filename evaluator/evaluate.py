@@ -118,6 +118,10 @@ def _validate(config: EvaluationConfig) -> None:
         raise InvalidInputError("max_primitives and chunk_size must be >= 1 and call_timeout > 0")
     if not config.agent.startswith(REMOTE_PREFIXES):
         load_agent_factory(config.agent)  # a bad agent fails here, in one line, before any work
+    else:
+        from shopvrb2.evaluator.remote import check_server
+
+        check_server(config.agent)  # an absent server too
 
 
 def _metadata(config: EvaluationConfig, episodes: int) -> SubmissionMetadata:

@@ -25,12 +25,13 @@ from typing import Any
 import zmq
 
 from shopvrb2.evaluator.codes import ExitCode
-from shopvrb2.evaluator.loading import load_agent_factory
+from shopvrb2.evaluator.loading import AgentLoadError, load_agent_factory
 from shopvrb2.evaluator.runner import AgentFailure
 from shopvrb2.records import AgentAction, EpisodeInfo, Observation
 
 RESET_TIMEOUT = 120.0  # s: a reset may load a model
 POLL_SECONDS = 0.1
+PROBE_TIMEOUT = 10.0  # s: how long `evaluate tcp://...` waits for a server before it gives up
 
 
 def _encode_reply(out: Any) -> Any:
@@ -65,6 +66,9 @@ def serve(spec: str, endpoint: str, parent_pid: int | None = None) -> None:
             if method == "stop":
                 socket.send_multipart([identity, json.dumps(reply).encode()])
                 return
+            if method == "ping":
+                socket.send_multipart([identity, json.dumps(reply).encode()])
+                continue
             try:
                 if method == "reset":
                     agent = agents.get(identity) or agents.setdefault(identity, factory())
@@ -82,6 +86,22 @@ def serve(spec: str, endpoint: str, parent_pid: int | None = None) -> None:
     finally:
         socket.close()
         context.term()
+
+
+def check_server(endpoint: str, timeout: float = PROBE_TIMEOUT) -> None:
+    """Raise :class:`AgentLoadError` in one line unless an agent server answers on ``endpoint`` within
+    ``timeout`` seconds (ZMQ connects lazily, so without this an absent server shows only as timeouts)."""
+    link = RemoteAgent(endpoint, timeout)
+    try:
+        link._call("ping", None, (), timeout)
+    except AgentFailure as failure:
+        if failure.code == ExitCode.AGENT_TIMEOUT:
+            port = endpoint.rpartition(":")[2]
+            raise AgentLoadError(f"no agent server answers at {endpoint} (waited {timeout:g} s); start one with "
+                                 f"'shopvrb2 serve AGENT --port {port}', or check the host and port") from None
+        # an error reply (an older server without 'ping') still proves the server is there
+    finally:
+        link.close()
 
 
 class RemoteAgent:

@@ -101,3 +101,21 @@ def test_retrying_a_missing_object_ends_as_a_loop_that_says_why(scenes):
     sim = evaluation.worker_simulation(scene.dataset)
     result, _ = run_episode(sim, scene, InProcessAgent(load_agent_factory(spec("RetriesObject17"))()), track="state", seed=1)
     assert result.code == "loop_detected" and "bad_target: no object 17" in result.detail
+
+
+def test_an_absent_agent_server_fails_fast_in_one_line(small_dataset, tmp_path):
+    import socket
+    import subprocess
+    import time
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]  # nothing listens here once closed
+    t0 = time.monotonic()
+    done = subprocess.run([sys.executable, "-m", "shopvrb2.cli", "evaluate", f"tcp://127.0.0.1:{port}", "--data",
+                           str(small_dataset), "--split", "train", "--out", str(tmp_path / "out")],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2 and time.monotonic() - t0 < 40
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and f"no agent server answers at tcp://127.0.0.1:{port}" in lines[0], done.stderr
+    assert "shopvrb2 serve AGENT --port" in lines[0]
