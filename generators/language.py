@@ -17,19 +17,16 @@ from shopvrb2.programs.executor import GraphObject
 ATTRIBUTES = ("colour", "material", "name")
 Descriptor = tuple[tuple[str, str], ...]  # ((attribute, value), ...) in ATTRIBUTES order
 
-#: words a value may be replaced with in text, per attribute (the program keeps the canonical value)
+#: words a value may be replaced with in text, per attribute (the program keeps the canonical value); not
+#: "clear" for transparent: it is also a verb of the remove family ("Clear the left part of the table ...")
 SYNONYMS: dict[str, dict[str, tuple[str, ...]]] = {
     "name": {"mug": ("cup",), "plate": ("dish",), "thermos": ("flask", "vacuum flask"), "soda can": ("can", "drink can"),
              "chopping board": ("cutting board",), "baking tray": ("baking sheet", "oven tray"),
              "food box": ("food container",), "wine glass": ("stemmed glass",), "glass": ("tumbler",),
              "object": ("item", "thing"), "coffee can": ("coffee tin",), "soup can": ("soup tin",), "tuna can": ("tuna tin",)},
-    "colour": {"gray": ("grey",), "transparent": ("clear", "see-through"), "metallic": ("silver",)},
+    "colour": {"gray": ("grey",), "transparent": ("see-through",), "metallic": ("silver",)},
     "material": {"wooden": ("wood",)},
 }
-_IRREGULAR_PLURALS = {"glass": "glasses", "wine glass": "wine glasses", "food box": "food boxes", "box": "boxes",
-                      "cracker box": "cracker boxes", "sugar box": "sugar boxes", "pudding box": "pudding boxes",
-                      "stemmed glass": "stemmed glasses", "dish": "dishes", "flask": "flasks", "vacuum flask": "vacuum flasks",
-                      "mustard bottle": "mustard bottles"}
 SYNONYM_P = 0.3
 OPTIONAL_P = 0.5
 
@@ -77,8 +74,9 @@ def _word(attribute: str, value: str, rng: np.random.Generator) -> str:
 
 
 def plural(noun: str) -> str:
-    if noun in _IRREGULAR_PLURALS:
-        return _IRREGULAR_PLURALS[noun]
+    """'mug' -> 'mugs', 'glass' -> 'glasses', 'thermos' -> 'thermoses', 'food box' -> 'food boxes'."""
+    if noun.endswith(("s", "x", "z", "ch", "sh")):
+        return noun + "es"
     return noun[:-1] + "ies" if noun.endswith("y") and noun[-2:-1] not in "aeiou" else noun + "s"
 
 
@@ -87,6 +85,8 @@ def noun_phrase(descriptor: Descriptor, is_set: bool, rng: np.random.Generator) 
     values = dict(descriptor)
     adjectives = [_word(a, values[a], rng) for a in ("colour", "material") if a in values]
     noun = _word("name", values.get("name", "object"), rng)
+    if noun in adjectives:  # "glass glass" (material and name): the name takes its synonym, "glass tumbler"
+        noun = SYNONYMS["name"][values["name"]][0]
     return " ".join([*adjectives, plural(noun) if is_set else noun])
 
 

@@ -35,20 +35,43 @@ def cli_markdown() -> str:
     return "\n".join(parts)
 
 
+def vocabulary_markdown() -> str:
+    """Every attribute value with the words that stand for it in instructions (from the data files)."""
+    from shopvrb2.generators.vocabulary import vocabulary
+
+    rows = [f"| {w.attribute} | `{w.value}` | {', '.join(w.synonyms) or '–'} | {', '.join(w.plurals) or '–'} | "
+            f"{', '.join(w.datasets)} |" for w in vocabulary()]
+    return ("| attribute | value (programs, `VisibleObject`) | also written | plurals (sets) | object sets |\n"
+            "|---|---|---|---|---|\n" + "\n".join(rows) + "\n")
+
+
+def family_texts_markdown() -> str:
+    """Each family's text variants and the values of its non-object parameters."""
+    from shopvrb2.generators.vocabulary import family_texts, parameter_values
+
+    lines = [f"| `{family}` | " + "<br>".join(f"`{t}`" for t in texts) + " |" for family, texts in family_texts().items()]
+    params = "; ".join(f"`<{kind}>`: {', '.join(values)}" for kind, values in parameter_values().items())
+    return "| family | text variants |\n|---|---|\n" + "\n".join(lines) + f"\n\nParameter values: {params}.\n"
+
+
+BLOCKS = {"vocabulary": vocabulary_markdown, "family-texts": family_texts_markdown}
+
+
 def with_columns(path: Path) -> str:
     """``path``'s text with each block between ``<!-- NAME:start -->`` / ``<!-- NAME:end -->`` markers
-    replaced by the current column table of the record ``TABLES[NAME]``."""
+    replaced by the current column table of the record ``TABLES[NAME]`` (or the text of ``BLOCKS[NAME]``)."""
     text = path.read_text()
-    for name, record in TABLES.items():
+    makers = {**{name: (lambda r=record: columns_markdown(r)) for name, record in TABLES.items()}, **BLOCKS}
+    for name, make in makers.items():
         start, end = f"<!-- {name}:start -->\n", f"<!-- {name}:end -->"
         if start in text:
             head, rest = text.split(start, 1)
-            text = head + start + columns_markdown(record) + end + rest.split(end, 1)[1]
+            text = head + start + make() + end + rest.split(end, 1)[1]
     return text
 
 
 def expected() -> dict[Path, str]:
-    pages = ("dataset-format.md", "evaluation.md")
+    pages = ("dataset-format.md", "evaluation.md", "templates.md", "agents.md")
     return {**{DOCS / p: with_columns(DOCS / p) for p in pages}, DOCS / "cli.md": cli_markdown()}
 
 
