@@ -26,7 +26,7 @@ import zmq
 
 from shopvrb2.evaluator.codes import ExitCode
 from shopvrb2.evaluator.loading import AgentLoadError, load_agent_factory
-from shopvrb2.evaluator.runner import AgentFailure
+from shopvrb2.evaluator.runner import AgentFailure, crash_detail
 from shopvrb2.records import AgentAction, EpisodeInfo, Observation
 
 RESET_TIMEOUT = 120.0  # s: a reset may load a model
@@ -81,7 +81,7 @@ def serve(spec: str, endpoint: str, parent_pid: int | None = None) -> None:
                 else:
                     reply = {"id": message.get("id"), "ok": False, "error": f"unknown method {method!r}"}
             except Exception as exc:  # the agent's bug travels back as an error reply
-                reply = {"id": message.get("id"), "ok": False, "error": f"{type(exc).__name__}: {exc}"}
+                reply = {"id": message.get("id"), "ok": False, "error": crash_detail(exc)}
             socket.send_multipart([identity, json.dumps(reply).encode()])
     finally:
         socket.close()

@@ -10,6 +10,7 @@ agent can recover; a primitive that does not finish within its step budget is an
 from __future__ import annotations
 
 import hashlib
+import traceback
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -82,7 +83,15 @@ class InProcessAgent:
         try:
             return method(arg)
         except Exception as exc:  # the agent's own bug: the episode ends, the evaluation goes on
-            raise AgentFailure(ExitCode.AGENT_CRASH, f"{type(exc).__name__}: {exc}") from None
+            raise AgentFailure(ExitCode.AGENT_CRASH, crash_detail(exc)) from None
+
+
+def crash_detail(exc: BaseException) -> str:
+    """An agent's exception as ``EpisodeResult.detail``: ``Type: message`` on the first line, then its
+    traceback from the agent's frame on (``shopvrb2 evaluate`` shows it when every episode crashed)."""
+    frames = traceback.extract_tb(exc.__traceback__)[1:]  # the first frame is the harness calling the agent
+    trace = "".join(traceback.format_list(frames)).rstrip()
+    return f"{type(exc).__name__}: {exc}" + (f"\nTraceback (the agent's frames):\n{trace}" if trace else "")
 
 
 @dataclass

@@ -296,6 +296,10 @@ def evaluate(
                   f"{result.made} run in {result.seconds:.1f} s, {result.skipped} resumed")
     print_tables(summary, console)
     console.print(f"results → {out}/ (results.parquet, actions.parquet, summary.json, report.html)")
+    from shopvrb2.evaluator.failures import print_failures
+
+    if print_failures(result.results, out / "actions.parquet", console):
+        raise typer.Exit(1)
 
 
 @app.command()

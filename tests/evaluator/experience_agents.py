@@ -51,3 +51,28 @@ class RetriesObject17:
 
     def act(self, observation):
         return primitive("move", 17)
+
+
+class CrashesInAHelper:
+    """Raises two frames deep, so the traceback has the agent's own lines."""
+
+    def reset(self, episode):
+        pass
+
+    def act(self, observation):
+        return self.plan(observation)
+
+    def plan(self, observation):
+        raise ValueError(f"no plan at step {observation.step}")
+
+
+class MovesThenCrashes:
+    """One valid primitive, then a crash: the agent did act."""
+
+    def reset(self, episode):
+        pass
+
+    def act(self, observation):
+        if observation.step == 0:
+            return primitive("move", 0)
+        raise RuntimeError("lost")
