@@ -35,6 +35,7 @@ from shopvrb2.io.manifest import read_manifest
 from shopvrb2.io.shards import read_shard, read_table, sha256_file, write_shard
 from shopvrb2.parallel import make_executor
 from shopvrb2.records import TRACKS, ActionLogEntry, EpisodeResult, Scene, SubmissionMetadata
+from shopvrb2.registry import did_you_mean
 
 ISOLATIONS = ("process", "inline")
 MAX_CHUNK = 10
@@ -111,7 +112,8 @@ def oracle_costs(root: Path, split: str) -> dict[str, tuple[int, int]]:
 
 def _validate(config: EvaluationConfig) -> None:
     if config.track not in TRACKS:
-        raise InvalidInputError(f"unknown track {config.track!r}; expected one of {', '.join(TRACKS)}")
+        raise InvalidInputError(f"unknown track {config.track!r}.{did_you_mean(config.track, TRACKS)} Expected one "
+                                f"of {', '.join(TRACKS)}")
     if config.isolation not in ISOLATIONS:
         raise InvalidInputError(f"unknown isolation {config.isolation!r}; expected one of {', '.join(ISOLATIONS)}")
     if config.max_primitives < 1 or config.call_timeout <= 0 or (config.chunk_size or 1) < 1:

@@ -15,6 +15,7 @@ from importlib.metadata import entry_points
 from pathlib import Path
 
 from shopvrb2.errors import InvalidInputError
+from shopvrb2.registry import did_you_mean
 
 ENTRY_POINT_GROUP = "shopvrb2.agents"
 
@@ -38,18 +39,25 @@ def load_agent_factory(spec: str) -> Callable[[], object]:
     if path.is_file():
         return _factory(_pick(_import_file(path, spec), attr, spec), spec)
     if name.endswith(".py"):
-        raise AgentLoadError(f"agent {spec!r}: no such file {path}")
+        raise AgentLoadError(f"agent {spec!r}: no such file {path}.{did_you_mean(str(path), _python_files(path.parent))}")
     try:
         module = importlib.import_module(name)
     except ModuleNotFoundError as exc:
         if exc.name and name.startswith(exc.name):
             known = ", ".join(sorted(registered)) or "none"
+            hint = did_you_mean(name, [*registered, *(p.removesuffix(".py") for p in _python_files(path.parent))])
             raise AgentLoadError(f"agent {spec!r}: no file {path} here, no module {name}, and no registered agent "
-                                 f"of that name (registered: {known})") from None
+                                 f"of that name (registered: {known}).{hint}") from None
         raise AgentLoadError(f"agent {spec!r} failed to import: {exc}") from None
     except Exception as exc:
         raise AgentLoadError(f"agent {spec!r} failed to import: {type(exc).__name__}: {exc}") from None
     return _factory(_pick(module, attr, spec), spec)
+
+
+def _python_files(folder: Path) -> list[str]:
+    """The ``.py`` files of ``folder`` as they would be typed (``agents/clier.py``), for a did-you-mean."""
+    prefix = "" if folder == Path(".") else f"{folder}/"
+    return sorted(f"{prefix}{p.name}" for p in folder.glob("*.py")) if folder.is_dir() else []
 
 
 def resolve_spec(spec: str) -> str:

@@ -11,6 +11,16 @@ from shopvrb2.errors import UnregisteredName
 T = TypeVar("T")
 
 
+def did_you_mean(name: str, choices) -> str:
+    """`` Did you mean 'x'?`` for the closest of ``choices`` to a mistyped ``name``, else ``""``.
+
+    >>> did_you_mean("tset", ["train", "val", "test"])
+    " Did you mean 'test'?"
+    """
+    close = difflib.get_close_matches(name, list(choices), n=1)
+    return f" Did you mean {close[0]!r}?" if close else ""
+
+
 class Registry(Generic[T]):
     """A name → factory table that refuses duplicates and suggests close names on a miss.
 

@@ -9,6 +9,7 @@ from shopvrb2.errors import DatasetFileError, InvalidInputError
 from shopvrb2.io.manifest import read_manifest
 from shopvrb2.io.shards import read_shard, read_table
 from shopvrb2.records import GroundTruth, Keyframe, Scene
+from shopvrb2.registry import did_you_mean
 
 
 def shard_paths(root: Path | str, split: str) -> list[Path]:
@@ -16,7 +17,8 @@ def shard_paths(root: Path | str, split: str) -> list[Path]:
     root = Path(root)
     manifest = read_manifest(root)
     if split not in manifest.counts:
-        raise InvalidInputError(f"unknown split {split!r}; {root} has: {', '.join(manifest.counts)}")
+        raise InvalidInputError(f"unknown split {split!r}.{did_you_mean(split, manifest.counts)} {root} has: "
+                                f"{', '.join(manifest.counts)}")
     paths = [root / s.path for s in manifest.shards if s.split == split]
     for path in paths:
         if not path.exists():

@@ -119,3 +119,19 @@ def test_an_absent_agent_server_fails_fast_in_one_line(small_dataset, tmp_path):
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and f"no agent server answers at tcp://127.0.0.1:{port}" in lines[0], done.stderr
     assert "shopvrb2 serve AGENT --port" in lines[0]
+
+
+@pytest.mark.parametrize("args, hint", [
+    (["oracel"], "Did you mean 'oracle'?"),
+    (["experience_agentz.py"], "Did you mean 'experience_agents.py'?"),
+    (["experience_agentz"], "Did you mean 'experience_agents'?"),
+    (["random", "--split", "tset"], "Did you mean 'test'?"),
+    (["random", "--track", "visoin"], "Did you mean 'vision'?"),
+])
+def test_a_misspelt_agent_split_or_track_gets_a_did_you_mean(small_dataset, args, hint):
+    import subprocess
+
+    done = subprocess.run([sys.executable, "-m", "shopvrb2.cli", "evaluate", *args, "--data", str(small_dataset)],
+                          capture_output=True, text=True, timeout=120, cwd=AGENTS.parent)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1 and hint in lines[0], done.stderr
