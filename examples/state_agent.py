@@ -8,6 +8,7 @@ from the scene graph of each observation. Run: shopvrb2 evaluate examples/state_
 from __future__ import annotations
 
 import re
+from itertools import pairwise
 
 from shopvrb2.evaluator.protocol import answer, done, give_up, primitive
 from shopvrb2.generators.templates import builtin_templates
@@ -68,8 +69,9 @@ def noun_phrase(phrase: str) -> tuple[dict[str, str], bool] | None:
     return descriptor, is_plural
 
 
-def parse(instruction: str, objects) -> list | None:
-    """The program of the first template text that matches and whose noun phrases name objects here."""
+def parse(instruction: str, objects=None) -> list | None:
+    """The program of the first template text that matches and whose noun phrases name objects here (any
+    objects, when ``objects`` is None: the vision track has no list of them)."""
     for template, patterns in TEMPLATES:
         for pattern in patterns:
             match = pattern.fullmatch(instruction.strip())
@@ -78,7 +80,8 @@ def parse(instruction: str, objects) -> list | None:
                 if match is None or kind != "object":
                     continue
                 parsed = noun_phrase(match[name])
-                members = [o for o in objects if parsed and all(getattr(o, a) == v for a, v in parsed[0].items())]
+                members = objects is None or any(parsed and all(getattr(o, a) == v for a, v in parsed[0].items())
+                                                 for o in objects)
                 if not parsed or not members or parsed[1] != (template.arity(name) == "NON_UNIQUE"):
                     match = None
                 else:
@@ -176,7 +179,7 @@ class Agent:
         return bottom in o.touching and not FINGERS & set(o.touching) and o.position[2] > self.obs[bottom].position[2]
 
     def stack(self, targets, held):
-        for top, bottom in reversed(list(zip(targets, targets[1:]))):  # bottom level first; targets are top first
+        for top, bottom in reversed(list(pairwise(targets))):  # bottom level first; targets are top first
             if held != top and self.rests_on(top, bottom):
                 continue
             if held is not None and held != top:
