@@ -24,7 +24,7 @@ from shopvrb2.records import (
 )
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
-COMMANDS = ("generate", "info", "show", "export", "import", "evaluate", "serve", "verify", "leaderboard", "doctor")
+COMMANDS = ("generate", "info", "show", "export", "import", "evaluate", "serve", "verify", "replay", "leaderboard", "doctor")
 TABLES: dict[str, type[Record]] = {"columns": Scene, "results-columns": EpisodeResult, "actions-columns": ActionLogEntry}
 
 

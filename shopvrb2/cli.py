@@ -344,6 +344,35 @@ def verify(
     raise typer.Exit(1)
 
 
+REPLAY_EXAMPLES = """
+[bold]Examples[/bold]
+
+  shopvrb2 replay results/my_agent-test-state --scene shop-vrb2_test_000004 --out clip.mp4
+  shopvrb2 replay results/my_agent-test-state --scene shop-vrb2_test_000004 --out clip.gif --keyframes
+
+The failure table of 'shopvrb2 evaluate' names an example scene for each reason: replay it to watch it.
+"""
+
+
+@app.command(epilog=REPLAY_EXAMPLES)
+def replay(
+    results: Annotated[Path, typer.Argument(help="A results folder written by 'shopvrb2 evaluate'.")],
+    scene: Annotated[str, typer.Option("--scene", help="The episode's scene id, e.g. shop-vrb2_test_000004.")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="The clip to write: .mp4 (needs shopvrb2[video]) or .gif.")],
+    data: DataOpt = Path("shopvrb2-data/shop-vrb2"),
+    keyframes: Annotated[bool, typer.Option(help="One frame per keyframe instead of one per 20 Hz control step.")] = False,
+    fps: Annotated[float | None, typer.Option(help="Frames per second of the clip (default: real time; keyframes 0.6 s each).")] = None,
+) -> None:
+    """Replay one episode of a submission in the simulator and write it as a video clip."""
+    from shopvrb2.evaluator.replay import replay as run
+
+    with _progress("frames") as progress:
+        bar = progress.add_task(f"replaying {scene}", total=None)
+        clip = run(results, data, scene, out, keyframes=keyframes, fps=fps, on_frame=lambda: progress.advance(bar))
+    same = "as recorded" if clip.reproduced else f"[red]recorded {clip.recorded.code}: the replay differs[/red]"
+    console.print(f"{clip.scene_id}: {clip.replayed.code} ({same}), {clip.frames} frames → {clip.path}")
+
+
 @app.command()
 def leaderboard(
     submissions: Annotated[list[Path], typer.Argument(help="Submission folders (verified ones are marked).")],
