@@ -93,7 +93,7 @@ def protocol_rows(record: type[Record], prefix: str = "") -> list[tuple[str, str
 FIELD_NOTES = {
     "EpisodeInfo": {
         "scene_id": "the episode's scene, e.g. 'shop-vrb2_test_000042' (the key of its results row)",
-        "dataset": "'SHOP-VRB2' or 'YCB-VRB'", "split": "'train', 'val' or 'test'", "index": "the scene's index in the dataset",
+        "dataset": "the object set: 'shop-vrb2' or 'ycb-vrb'", "split": "'train', 'val' or 'test'", "index": "the scene's index in the dataset",
         "instruction": "the task in English (docs/templates.md has every text variant and word)",
         "track": "'state' (scene graph, targets by index) or 'vision' (RGB-D, targets by TargetEstimate)",
         "max_primitives": "the primitive budget of the episode",

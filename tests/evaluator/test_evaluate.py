@@ -81,12 +81,26 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def _wait_for_server(endpoint: str, seconds: float = 120) -> None:
+    """A spawned server imports shopvrb2 first; on a loaded machine that can take longer than the probe."""
+    from shopvrb2.evaluator.loading import AgentLoadError
+    from shopvrb2.evaluator.remote import check_server
+
+    for _ in range(int(seconds / 2)):
+        try:
+            return check_server(endpoint, timeout=2.0)
+        except AgentLoadError:
+            continue
+    check_server(endpoint)
+
+
 def test_an_agent_served_over_zmq_gives_the_same_results(small_dataset, random_run, tmp_path):
     port = _free_port()
     server = multiprocessing.get_context("spawn").Process(target=serve, args=("random", f"tcp://127.0.0.1:{port}"),
                                                            daemon=True)
     server.start()
     try:
+        _wait_for_server(f"tcp://127.0.0.1:{port}")
         run = evaluate(_config(small_dataset, agent=f"tcp://127.0.0.1:{port}"), tmp_path / "zmq", workers=0)
     finally:
         server.kill()
