@@ -35,6 +35,7 @@ from shopvrb2.io.manifest import read_manifest
 from shopvrb2.io.shards import read_shard, read_table, sha256_file, write_shard
 from shopvrb2.parallel import make_executor
 from shopvrb2.records import TRACKS, ActionLogEntry, EpisodeResult, Scene, SubmissionMetadata
+from shopvrb2.registry import did_you_mean
 
 ISOLATIONS = ("process", "inline")
 MAX_CHUNK = 10
@@ -111,13 +112,18 @@ def oracle_costs(root: Path, split: str) -> dict[str, tuple[int, int]]:
 
 def _validate(config: EvaluationConfig) -> None:
     if config.track not in TRACKS:
-        raise InvalidInputError(f"unknown track {config.track!r}; expected one of {', '.join(TRACKS)}")
+        raise InvalidInputError(f"unknown track {config.track!r}.{did_you_mean(config.track, TRACKS)} Expected one "
+                                f"of {', '.join(TRACKS)}")
     if config.isolation not in ISOLATIONS:
         raise InvalidInputError(f"unknown isolation {config.isolation!r}; expected one of {', '.join(ISOLATIONS)}")
     if config.max_primitives < 1 or config.call_timeout <= 0 or (config.chunk_size or 1) < 1:
         raise InvalidInputError("max_primitives and chunk_size must be >= 1 and call_timeout > 0")
     if not config.agent.startswith(REMOTE_PREFIXES):
         load_agent_factory(config.agent)  # a bad agent fails here, in one line, before any work
+    else:
+        from shopvrb2.evaluator.remote import check_server
+
+        check_server(config.agent)  # an absent server too
 
 
 def _metadata(config: EvaluationConfig, episodes: int) -> SubmissionMetadata:
@@ -276,6 +282,7 @@ def run_chunk(task: ChunkTask) -> ChunkOutput:
     budgets = Budgets(max_primitives=config.max_primitives)
     output = ChunkOutput([], [])
     for scene in task.scenes:
+        scene = scene.model_copy(update={"camera": scene.camera.resized(*config.frame_size)})  # the frames sent
         seed = episode_seed(config.seed, scene.index)
         disturbance = disturbance_for(scene.index, seed) if config.disturb else None
         recorder = _Recorder(frames) if config.record else None
