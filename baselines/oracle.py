@@ -1,23 +1,23 @@
 """The oracle agent: ground-truth program and perception, through the public protocol (state track).
 
-It reads the scene's ground-truth program from the dataset folder (privileged: ``EpisodeInfo.dataset_root``;
-for the test split the private ground truth), and plans with the same receding-horizon oracle that makes the
-demonstrations (:mod:`shopvrb2.generators.oracle`), but from what the state-track observation says: poses,
-boxes, contacts, the heuristics and the properties measured so far. It is the benchmark's ceiling: what
-the robot and primitives allow when reasoning and perception are perfect.
+It holds every grant (:mod:`shopvrb2.evaluator.grants`): the evaluator hands it the ground-truth program and
+the objects' attributes in ``EpisodeInfo.granted``, and it plans with the same receding-horizon oracle that
+makes the demonstrations (:mod:`shopvrb2.generators.oracle`), from what the state-track observation says:
+poses, boxes, contacts, the heuristics and the properties measured so far. It is the benchmark's ceiling:
+what the robot and primitives allow when reasoning and perception are perfect. Its runs are labelled with
+their grants and never ranked.
 """
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 import numpy as np
 
+from shopvrb2.evaluator.grants import GRANTS
 from shopvrb2.evaluator.protocol import answer, done, give_up, primitive
 from shopvrb2.generators import oracle
-from shopvrb2.io.dataset import load_episodes
-from shopvrb2.programs import Status, execute
-from shopvrb2.records import AgentAction, EpisodeInfo, Observation, Scene
+from shopvrb2.programs import GraphObject, Status, execute
+from shopvrb2.programs.executor import with_measurement
+from shopvrb2.records import AgentAction, EpisodeInfo, GrantedTruth, Observation, ProgramNode
 from shopvrb2.sim.simulation import FINGER_1, FINGER_2, support_height
 
 
@@ -61,23 +61,39 @@ class ObservedScene:
         return self.observation.robot.gripper_closing
 
 
-@lru_cache(maxsize=4)
-def _episodes(root: str, split: str) -> dict[str, Scene]:
-    return {s.scene_id: s for s in load_episodes(root, split, images=False)}
+def granted_task(episode: EpisodeInfo) -> tuple[list[ProgramNode], GrantedTruth]:
+    """The ground-truth program and the granted truth it runs on (the ``program`` and ``attributes`` grants)."""
+    granted = episode.granted
+    if granted is None or not granted.program or not granted.objects:
+        raise ValueError("the oracle needs the program and attributes grants (shopvrb2 evaluate oracle opens them)")
+    return granted.program, granted
+
+
+def known_graph(granted: GrantedTruth, measured: dict[str, dict[int, float]]) -> list[GraphObject]:
+    """The scene graph as far as it is known: the granted attributes, and weight / stiffness only where
+    measured (``{"weight": {index: grams}, "stiffness": {index: N/m}}``)."""
+    graph = [GraphObject(o.index, o.name, o.colour, o.material, o.position[1], o.stackable, o.stack_base, o.pickupable)
+             for o in granted.objects]
+    for prop, attr in (("weight", "weight_g"), ("stiffness", "stiffness")):
+        for i, value in measured.get(prop, {}).items():
+            graph = with_measurement(graph, i, **{attr: value})
+    return graph
 
 
 class OracleAgent:
     """Ground-truth program + the oracle planner over the state-track observation."""
 
+    grants = GRANTS
+
     def reset(self, episode: EpisodeInfo) -> None:
         if episode.track != "state":
             raise ValueError("the oracle agent runs on the state track (it reads the scene graph)")
-        self.scene = _episodes(episode.dataset_root, episode.split)[episode.scene_id]
+        self.program, self.granted = granted_task(episode)
 
     def act(self, observation: Observation) -> AgentAction:
         measured = {"weight": {o.index: o.weight_g for o in observation.objects if o.weight_g is not None},
                     "stiffness": {o.index: o.stiffness for o in observation.objects if o.stiffness is not None}}
-        result = execute(self.scene.program, oracle.known_graph(self.scene, measured))
+        result = execute(self.program, known_graph(self.granted, measured))
         if result.status == Status.FAILURE:
             return give_up("program_error")
         if result.status == Status.ANSWER:

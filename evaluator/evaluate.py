@@ -12,6 +12,8 @@ Results depend only on the dataset, the agent and the evaluation seed: not on wo
 
 from __future__ import annotations
 
+import hashlib
+import hmac
 import json
 import math
 import time
@@ -26,11 +28,14 @@ import pyarrow.compute as pc
 from shopvrb2 import __version__
 from shopvrb2.errors import DatasetFileError, InvalidInputError, OutputDirError
 from shopvrb2.evaluator.disturb import disturbance_for
+from shopvrb2.evaluator.grants import declared_grants, parse_grants
 from shopvrb2.evaluator.loading import load_agent_factory, resolve_spec
 from shopvrb2.evaluator.runner import Budgets, InProcessAgent, run_episode
+from shopvrb2.evaluator.sandbox import sandbox_unavailable
+from shopvrb2.evaluator.signing import PROTOCOL_VERSION, load_private_key, sign_submission
 from shopvrb2.generators.demonstrations import KeyframeCamera
 from shopvrb2.io.dataset import load_episodes
-from shopvrb2.io.layout import atomic_write_text
+from shopvrb2.io.layout import CHALLENGE_KEYS_PATH, atomic_write_text
 from shopvrb2.io.manifest import read_manifest
 from shopvrb2.io.shards import read_shard, read_table, sha256_file, write_shard
 from shopvrb2.parallel import make_executor
@@ -61,6 +66,12 @@ class EvaluationConfig:
     record: bool = False
     agent_version: str = ""
     commit: str = ""
+    grants: tuple[str, ...] = ()  # ground-truth grants opened by --grant (the agent's declared ones are added)
+    families: tuple[str, ...] = ()  # only these families (a partial run)
+    scenes: tuple[int, ...] = ()  # only these scene indices (a partial run)
+    name: str = ""  # the leaderboard name (default: the agent)
+    sandbox: bool = True  # confine the agent process (Landlock) so it cannot read the dataset or the results
+    sign_key: str = ""  # the organiser's Ed25519 private key: sign what was run
 
 
 @dataclass(frozen=True)
@@ -68,6 +79,8 @@ class ChunkTask:
     config: EvaluationConfig
     scenes: list[Scene]
     oracle: dict[str, tuple[int, int]]
+    noise_key: str = ""  # a challenge split's evaluation noise key ('' = from the public evaluation seed)
+    deny: tuple[str, ...] = ()  # folders the sandboxed agent process may not read
 
 
 @dataclass
@@ -89,9 +102,61 @@ class EvaluationRun:
     seconds: float
 
 
-def episode_seed(evaluation_seed: int, index: int) -> int:
-    """The seed of scene ``index``'s evaluation episode (sensor noise, disturbances)."""
+def episode_seed(evaluation_seed: int, index: int, noise_key: str = "") -> int:
+    """The simulator seed of scene ``index``'s evaluation episode (sensor noise, disturbances). On a challenge
+    split it is keyed by the split's secret noise key, so no one without ``private/`` can predict it."""
+    if noise_key:
+        message = f"{evaluation_seed}:{index}".encode()
+        return int.from_bytes(hmac.new(bytes.fromhex(noise_key), message, hashlib.sha256).digest()[:4], "big")
     return int(np.random.SeedSequence([evaluation_seed, index, 0xE7A1]).generate_state(1)[0])
+
+
+def agent_seed(evaluation_seed: int, index: int) -> int:
+    """The seed an agent is told (``EpisodeInfo.seed``): its own stream, unrelated to the simulator's."""
+    return int(np.random.SeedSequence([evaluation_seed, index, 0xA6E7]).generate_state(1)[0])
+
+
+def noise_key(root: Path, split: str) -> str:
+    """The evaluation noise key of a challenge split (from ``private/``); '' for the other splits."""
+    if read_manifest(root).split_kind(split) != "challenge":
+        return ""
+    path = Path(root) / CHALLENGE_KEYS_PATH
+    try:
+        return json.loads(path.read_text())[split]
+    except (OSError, ValueError, KeyError):
+        raise DatasetFileError(f"{path}: missing or without split {split!r}; only the organiser's copy of the "
+                               "dataset (with private/) can evaluate a challenge split") from None
+
+
+def select_scenes(scenes: list[Scene], *, families: tuple[str, ...] = (), indices: tuple[int, ...] = (),
+                  episodes: int | None = None) -> list[Scene]:
+    """The scenes a (possibly filtered) run covers: by family, by scene index, then the first ``episodes``."""
+    if families:
+        known = sorted({s.family for s in scenes})
+        unknown = [f for f in families if f not in known]
+        if unknown:
+            raise InvalidInputError(f"--family {unknown[0]!r} is not a family of this split; it has {', '.join(known)}")
+        scenes = [s for s in scenes if s.family in families]
+    if indices:
+        present = {s.index for s in scenes}
+        missing = [i for i in indices if i not in present]
+        if missing:
+            raise InvalidInputError(f"--scene {missing[0]} is not a scene of this split (indices "
+                                    f"{min(present, default=0)}..{max(present, default=0)})")
+        scenes = [s for s in scenes if s.index in indices]
+    return scenes[:episodes]
+
+
+def run_filters(config: EvaluationConfig) -> dict[str, str]:
+    """The filters of a partial run, as the metadata records them ({} for a full run)."""
+    filters = {}
+    if config.episodes is not None:
+        filters["episodes"] = str(config.episodes)
+    if config.families:
+        filters["families"] = ",".join(config.families)
+    if config.scenes:
+        filters["scenes"] = ",".join(str(i) for i in config.scenes)
+    return filters
 
 
 def oracle_costs(root: Path, split: str) -> dict[str, tuple[int, int]]:
@@ -109,25 +174,52 @@ def oracle_costs(root: Path, split: str) -> dict[str, tuple[int, int]]:
     return {k: (v[0], v[1]) for k, v in costs.items()}
 
 
-def _validate(config: EvaluationConfig) -> None:
+def _validate(config: EvaluationConfig, kind: str) -> None:
     if config.track not in TRACKS:
         raise InvalidInputError(f"unknown track {config.track!r}; expected one of {', '.join(TRACKS)}")
     if config.isolation not in ISOLATIONS:
         raise InvalidInputError(f"unknown isolation {config.isolation!r}; expected one of {', '.join(ISOLATIONS)}")
     if config.max_primitives < 1 or config.call_timeout <= 0 or (config.chunk_size or 1) < 1:
         raise InvalidInputError("max_primitives and chunk_size must be >= 1 and call_timeout > 0")
+    if kind == "challenge" and config.isolation == "inline":
+        raise InvalidInputError(f"--inline is refused on the challenge split {config.split!r}: an agent in the "
+                                "evaluator's process could read the organiser's data; serve it ('shopvrb2 serve')")
     if not config.agent.startswith(REMOTE_PREFIXES):
         load_agent_factory(config.agent)  # a bad agent fails here, in one line, before any work
+    parse_grants(config.grants)
+
+
+def run_grants(config: EvaluationConfig) -> tuple[str, ...]:
+    """The grants a run opens: ``--grant`` plus what the agent class declares (a served agent declares none)."""
+    declared = () if config.agent.startswith(REMOTE_PREFIXES) else declared_grants(load_agent_factory(config.agent))
+    return parse_grants([*parse_grants(config.grants), *declared])
+
+
+def sandbox_label(config: EvaluationConfig) -> str:
+    """How the agent process is confined, as the metadata records it."""
+    if config.agent.startswith(REMOTE_PREFIXES):
+        return "hosted"
+    if config.isolation == "inline":
+        return "inline"
+    if not config.sandbox:
+        return "none (--no-sandbox)"
+    reason = sandbox_unavailable()
+    return f"none ({reason})" if reason else "landlock"
 
 
 def _metadata(config: EvaluationConfig, episodes: int) -> SubmissionMetadata:
+    import mujoco
+
     root = Path(config.root)
     manifest = read_manifest(root)
     return SubmissionMetadata(
         agent=config.agent, agent_version=config.agent_version, track=config.track, commit=config.commit,
         shopvrb2_version=__version__, dataset=manifest.dataset, dataset_fingerprint=sha256_file(root / "manifest.json"),
         split=config.split, seed=config.seed, disturb=config.disturb, max_primitives=config.max_primitives,
-        episodes=episodes)
+        episodes=episodes, name=config.name or config.agent, split_kind=manifest.split_kind(config.split),
+        grants=list(run_grants(config)), partial=bool(run_filters(config)), filters=run_filters(config),
+        weight_profile=manifest.settings.get("weight_profile", "default"), protocol_version=PROTOCOL_VERSION,
+        mujoco_version=mujoco.__version__, sandbox=sandbox_label(config))
 
 
 def _claim_output(out: Path, metadata: SubmissionMetadata) -> None:
@@ -169,24 +261,27 @@ def evaluate(config: EvaluationConfig, out: Path, *, workers: int = 1, executor:
              on_chunk: Callable[[ChunkOutput], None] | None = None) -> EvaluationRun:
     """Evaluate ``config.agent`` on ``config.split`` of ``config.root`` into ``out`` (see the module docstring)."""
     t0 = time.perf_counter()
-    _validate(config)
     root = Path(config.root)
-    scenes = load_episodes(root, config.split, images=False)[: config.episodes]
+    _validate(config, read_manifest(root).split_kind(config.split))
+    scenes = select_scenes(load_episodes(root, config.split, images=False), families=config.families,
+                           indices=config.scenes, episodes=config.episodes)
     if not scenes:
         raise InvalidInputError(f"split {config.split!r} of {root} has no episodes")
     if any(not s.instruction for s in scenes):
         raise InvalidInputError(f"{root} has scenes without tasks (generated without instructions); nothing to evaluate")
     metadata = _metadata(config, len(scenes))
     _claim_output(out, metadata)
-    config = replace(config, root=str(root.resolve()), agent=resolve_spec(config.agent))
+    config = replace(config, root=str(root.resolve()), agent=resolve_spec(config.agent), grants=tuple(metadata.grants))
     costs = oracle_costs(root, config.split)
+    key = noise_key(root, config.split)
+    deny = (str(root.resolve()), str(Path(out).resolve())) if metadata.sandbox == "landlock" else ()
     done = _finished(out)
     todo = [x for x in scenes if x.scene_id not in done]
     if on_start:
         on_start(len(scenes), len(scenes) - len(todo))
     size = config.chunk_size or max(1, min(MAX_CHUNK, math.ceil(len(todo) / (4 * max(1, workers)))))
     tasks = [ChunkTask(config, todo[k : k + size],
-                       {x.scene_id: costs[x.scene_id] for x in todo[k : k + size] if x.scene_id in costs})
+                       {x.scene_id: costs[x.scene_id] for x in todo[k : k + size] if x.scene_id in costs}, key, deny)
              for k in range(0, len(todo), size)]
     made = 0
     with make_executor(executor, workers, address=address) as pool:
@@ -196,6 +291,10 @@ def evaluate(config: EvaluationConfig, out: Path, *, workers: int = 1, executor:
             if on_chunk:
                 on_chunk(output)
     results = _merge(out, [x.scene_id for x in scenes])
+    if config.sign_key:
+        sign_submission(out, load_private_key(Path(config.sign_key)), kind="evaluated")
+    if config.agent.startswith(REMOTE_PREFIXES):
+        send_participant_scores(config, results)
     return EvaluationRun(out, results, metadata, made, len(scenes) - made, time.perf_counter() - t0)
 
 
@@ -223,6 +322,30 @@ def _merge(out: Path, order: list[str]) -> list[EpisodeResult]:
     write_shard(out / "results.parquet", ordered, EpisodeResult)
     write_shard(out / "actions.parquet", [e for i in order for e in logs[i]], ActionLogEntry)
     return ordered
+
+
+def participant_scores(results: list[EpisodeResult]) -> dict:
+    """What a hosted evaluation tells the participant: success per family and overall, nothing per episode
+    (per-episode outcomes would let an agent guess adaptively)."""
+    from shopvrb2.evaluator.metrics import summarize
+
+    summary = summarize(results)
+    return {"overall": {"n": summary.overall.n, "successes": summary.overall.successes},
+            "families": {f.family: {"n": f.n, "successes": f.successes} for f in summary.families}}
+
+
+def send_participant_scores(config: EvaluationConfig, results: list[EpisodeResult]) -> None:
+    """Send the per-family aggregates to the served agent (best effort: the organiser keeps the results)."""
+    from shopvrb2.evaluator.remote import RemoteAgent
+    from shopvrb2.evaluator.runner import AgentFailure
+
+    link = RemoteAgent(config.agent, config.call_timeout)
+    try:
+        link.send_scores(participant_scores(results))
+    except AgentFailure:
+        pass
+    finally:
+        link.close()
 
 
 def write_reports(run: EvaluationRun, workers: int, executor: str):
@@ -256,14 +379,14 @@ def _frames(dataset: str, size: tuple[int, int]) -> KeyframeCamera:
 
 
 @lru_cache(maxsize=2)
-def _agent_link(spec: str, isolation: str, call_timeout: float):
+def _agent_link(spec: str, isolation: str, call_timeout: float, deny: tuple[str, ...] = ()):
     from shopvrb2.evaluator.remote import AgentProcess, RemoteAgent
 
     if spec.startswith(REMOTE_PREFIXES):
         return RemoteAgent(spec, call_timeout)
     if isolation == "inline":
         return InProcessAgent(load_agent_factory(spec)())
-    return AgentProcess(spec, call_timeout)
+    return AgentProcess(spec, call_timeout, deny=deny)
 
 
 def run_chunk(task: ChunkTask) -> ChunkOutput:
@@ -271,17 +394,18 @@ def run_chunk(task: ChunkTask) -> ChunkOutput:
     config = task.config
     dataset = task.scenes[0].dataset
     sim = worker_simulation(dataset)
-    agent = _agent_link(config.agent, config.isolation, config.call_timeout)
+    agent = _agent_link(config.agent, config.isolation, config.call_timeout, task.deny)
     frames = _frames(dataset, config.frame_size) if config.track == "vision" or config.record else None
     budgets = Budgets(max_primitives=config.max_primitives)
     output = ChunkOutput([], [])
     for scene in task.scenes:
-        seed = episode_seed(config.seed, scene.index)
+        seed = episode_seed(config.seed, scene.index, task.noise_key)
         disturbance = disturbance_for(scene.index, seed) if config.disturb else None
         recorder = _Recorder(frames) if config.record else None
         result, log = run_episode(sim, scene, agent, track=config.track, seed=seed, budgets=budgets,
                                   disturbance=disturbance, frames=frames if config.track == "vision" else None,
-                                  dataset_root=config.root, on_keyframe=recorder)
+                                  agent_seed=agent_seed(config.seed, scene.index), grants=config.grants,
+                                  on_keyframe=recorder)
         primitives, measurements = task.oracle.get(scene.scene_id, (-1, -1))
         output.results.append(result.model_copy(update={"oracle_primitives": primitives,
                                                         "oracle_measurements": measurements}))

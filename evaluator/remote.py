@@ -43,9 +43,14 @@ def _encode_reply(out: Any) -> Any:
         return f"not JSON-serialisable: {type(out).__name__} {repr(out)[:120]}"
 
 
-def serve(spec: str, endpoint: str, parent_pid: int | None = None) -> None:
+def serve(spec: str, endpoint: str, parent_pid: int | None = None, deny: tuple[str, ...] = (),
+          on_scores=None) -> None:
     """Host the agent ``spec`` on ``endpoint`` (e.g. ``tcp://*:5555``) until a ``stop`` message arrives (or,
-    with ``parent_pid``, until that process is gone: a child agent never outlives its evaluator)."""
+    with ``parent_pid``, until that process is gone: a child agent never outlives its evaluator). With
+    ``deny``, the process first confines itself (Landlock) so it cannot read those folders. ``on_scores`` is
+    called with the per-family aggregate scores a hosted evaluation sends at its end."""
+    if deny:
+        _confine(deny, endpoint)
     factory = load_agent_factory(spec)
     context = zmq.Context()
     socket = context.socket(zmq.ROUTER)
@@ -74,6 +79,9 @@ def serve(spec: str, endpoint: str, parent_pid: int | None = None) -> None:
                     reply["action"] = _encode_reply(agents[identity].act(Observation.model_validate({**message["payload"], **images})))
                 elif method == "close":
                     agents.pop(identity, None)
+                elif method == "scores":
+                    if on_scores is not None:
+                        on_scores(message["payload"])
                 else:
                     reply = {"id": message.get("id"), "ok": False, "error": f"unknown method {method!r}"}
             except Exception as exc:  # the agent's bug travels back as an error reply
@@ -82,6 +90,16 @@ def serve(spec: str, endpoint: str, parent_pid: int | None = None) -> None:
     finally:
         socket.close()
         context.term()
+
+
+def _confine(deny: tuple[str, ...], endpoint: str) -> None:
+    """Landlock this agent process; new temporary files go beside its socket (a granted folder)."""
+    from shopvrb2.evaluator.sandbox import confine
+
+    private_tmp = os.path.dirname(endpoint.removeprefix("ipc://"))
+    os.environ["TMPDIR"] = private_tmp
+    tempfile.tempdir = private_tmp
+    confine(list(deny))
 
 
 class RemoteAgent:
@@ -103,6 +121,10 @@ class RemoteAgent:
         blobs = (observation.rgb, observation.depth) if observation.track == "vision" else ()
         payload = observation.model_dump(mode="json", exclude={"rgb", "depth"})
         return self._call("act", payload, blobs, self.call_timeout)["action"]
+
+    def send_scores(self, scores: dict) -> None:
+        """Hand the participant the aggregate scores of a hosted evaluation (per family, nothing per episode)."""
+        self._call("scores", scores, (), 10.0)
 
     def stop(self) -> None:
         """Ask the server to exit (best effort)."""
@@ -140,15 +162,15 @@ class AgentProcess:
     """An agent in its own child process (spawned, so it shares no state with the simulator), behind
     :class:`RemoteAgent`. After a timeout or a death the process is replaced at the next episode."""
 
-    def __init__(self, spec: str, call_timeout: float = 10.0) -> None:
-        self.spec, self.call_timeout = spec, call_timeout
+    def __init__(self, spec: str, call_timeout: float = 10.0, deny: tuple[str, ...] = ()) -> None:
+        self.spec, self.call_timeout, self.deny = spec, call_timeout, tuple(deny)
         self._link: RemoteAgent | None = None
         self._socket_dir = tempfile.mkdtemp(prefix="shopvrb2-agent-")
 
     def _start(self) -> RemoteAgent:
         endpoint = f"ipc://{os.path.join(self._socket_dir, uuid.uuid4().hex[:8])}.sock"
-        process = multiprocessing.get_context("spawn").Process(target=serve, args=(self.spec, endpoint, os.getpid()),
-                                                               daemon=True)
+        process = multiprocessing.get_context("spawn").Process(target=serve, daemon=True,
+                                                               args=(self.spec, endpoint, os.getpid(), self.deny))
         process.start()
         return RemoteAgent(endpoint, self.call_timeout, process)
 

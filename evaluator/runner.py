@@ -19,6 +19,7 @@ import numpy as np
 
 from shopvrb2.evaluator.codes import GIVE_UP_CODES, ExitCode
 from shopvrb2.evaluator.disturb import Disturbance
+from shopvrb2.evaluator.grants import granted_truth
 from shopvrb2.evaluator.protocol import MalformedAction, parse_action
 from shopvrb2.generators.demonstrations import KeyframeCamera
 from shopvrb2.records import (
@@ -98,24 +99,28 @@ class _Episode:
     digest: Any = field(default_factory=hashlib.sha256)
 
 
-def episode_info(scene: Scene, track: str, seed: int, budgets: Budgets, dataset_root: str) -> EpisodeInfo:
-    """What the agent is told at the start: never the program, answer, goal or hidden properties."""
+def episode_info(scene: Scene, track: str, agent_seed: int, budgets: Budgets,
+                 grants: tuple[str, ...] = ()) -> EpisodeInfo:
+    """What the agent is told at the start: never the program, answer, goal or hidden properties (unless a
+    grant opens them), never a path or the simulator's seed."""
     objects = [VisibleObject(index=o.index, name=o.name, shape=o.shape, size=o.size, material=o.material, colour=o.colour)
                for o in scene.objects] if track == "state" else []
-    return EpisodeInfo(scene_id=scene.scene_id, dataset=scene.dataset, split=scene.split, index=scene.index, seed=seed,
-                       instruction=scene.instruction, track=track, max_primitives=budgets.max_primitives,
-                       camera=scene.camera, objects=objects, dataset_root=dataset_root)
+    return EpisodeInfo(scene_id=scene.scene_id, dataset=scene.dataset, split=scene.split, index=scene.index,
+                       seed=agent_seed, instruction=scene.instruction, track=track, max_primitives=budgets.max_primitives,
+                       camera=scene.camera, objects=objects, granted=granted_truth(scene, grants))
 
 
 def observe(sim: Simulation, track: str, step: int, action: AgentAction | None, result: PrimitiveResult | None,
-            frames: KeyframeCamera | None) -> Observation:
-    """The keyframe observation of the track: the scene graph (state) or RGB-D (vision), with proprioception."""
+            frames: KeyframeCamera | None, grants: tuple[str, ...] = ()) -> Observation:
+    """The keyframe observation of the track: the scene graph (state) or RGB-D (vision), with proprioception
+    (no force reading: ``weigh`` is the only scale)."""
     if track == "state":
         return Observation(step=step, track=track, sim_time=round(sim.sim_time, 4), robot=sim.robot_state(),
                            last_action=action, result=result, objects=sim.object_states())
     rgb, depth = frames.frames() if frames is not None else (b"", b"")  # no frames: a replay needs none
     return Observation(step=step, track=track, sim_time=round(sim.sim_time, 4), robot=sim.robot_state(),
-                       last_action=action, result=result, rgb=rgb, depth=depth)
+                       last_action=action, result=result, rgb=rgb, depth=depth,
+                       granted_objects=sim.object_states() if "poses" in grants else [])
 
 
 def estimate_to_pose(estimate: TargetEstimate) -> PoseEstimate:
@@ -180,25 +185,27 @@ def _finish(scene: Scene, action: AgentAction, sim: Simulation) -> tuple[ExitCod
         if not query:
             return ExitCode.TASK_FAILURE, "answered an action task"
         ok = answer_correct(action.values, scene.answer)
-        return (ExitCode.CORRECT_ANSWER if ok else ExitCode.INCORRECT_ANSWER), f"answer {action.values}, truth {scene.answer}"
+        return (ExitCode.CORRECT_ANSWER if ok else ExitCode.INCORRECT_ANSWER), "answered"  # no truth in results
     if query:
         return ExitCode.INCORRECT_ANSWER, "said done on a query without answering"
     ok = goal_achieved(sim, scene.goal, list(scene.target))
-    return (ExitCode.TASK_SUCCESS if ok else ExitCode.TASK_FAILURE), f"goal {scene.goal} {list(scene.target)}"
+    return (ExitCode.TASK_SUCCESS if ok else ExitCode.TASK_FAILURE), "said done"
 
 
 def run_episode(sim: Simulation, scene: Scene, agent: AgentLink, *, track: str, seed: int, budgets: Budgets = Budgets(),
                 disturbance: Disturbance | None = None, frames: KeyframeCamera | None = None,
-                dataset_root: str = "", on_keyframe: Callable[[], None] | None = None,
+                agent_seed: int = 0, grants: tuple[str, ...] = (), on_keyframe: Callable[[], None] | None = None,
                 ) -> tuple[EpisodeResult, list[ActionLogEntry]]:
     """Run ``agent`` on ``scene`` (with its ground truth) from the scene's initial state; return the result
-    and the agent's action log. ``on_keyframe`` is called at every keyframe (to record a rollout)."""
+    and the agent's action log. ``seed`` seeds the simulator (sensor noise), ``agent_seed`` is what the agent
+    is told; ``grants`` are the ground-truth grants open to it. ``on_keyframe`` is called at every keyframe
+    (to record a rollout)."""
     sim.reset(scene, seed)
     if disturbance is not None:
         disturbance.start(sim)
     tally = _Episode()
     tally.digest.update(sim.state_digest())
-    code, detail = _loop(sim, scene, agent, track, seed, budgets, disturbance, frames, dataset_root, tally,
+    code, detail = _loop(sim, scene, agent, track, agent_seed, budgets, disturbance, frames, grants, tally,
                          on_keyframe or (lambda: None))
     if disturbance is not None:
         disturbance.finish(sim)
@@ -211,12 +218,12 @@ def run_episode(sim: Simulation, scene: Scene, agent: AgentLink, *, track: str, 
     return result, tally.log
 
 
-def _loop(sim, scene, agent, track, seed, budgets, disturbance, frames, dataset_root, tally,
+def _loop(sim, scene, agent, track, agent_seed, budgets, disturbance, frames, grants, tally,
           on_keyframe) -> tuple[ExitCode, str]:
     try:
-        agent.reset(episode_info(scene, track, seed, budgets, dataset_root))
+        agent.reset(episode_info(scene, track, agent_seed, budgets, grants))
         on_keyframe()
-        observation = observe(sim, track, 0, None, None, frames)
+        observation = observe(sim, track, 0, None, None, frames, grants)
         for step in range(1, budgets.max_primitives + 2):
             try:
                 action = parse_action(agent.act(observation), track)
@@ -251,7 +258,7 @@ def _loop(sim, scene, agent, track, seed, budgets, disturbance, frames, dataset_
             if result.reason == "timeout":
                 return ExitCode.EXECUTION_ERROR, f"{action} did not finish in its step budget"
             on_keyframe()
-            observation = observe(sim, track, step, action, result, frames)
+            observation = observe(sim, track, step, action, result, frames, grants)
         return ExitCode.TIMEOUT, f"{budgets.max_primitives} primitives used"
     except AgentFailure as failure:
         return failure.code, failure.detail

@@ -8,7 +8,6 @@ line and exits with 2.
 from __future__ import annotations
 
 import hashlib
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -84,12 +83,3 @@ def read_submission(folder: Path) -> Submission:
 def read_actions(folder: Path) -> list[ActionLogEntry]:
     path = Path(folder) / ACTIONS
     return load_rows(path, read_bytes(path), ActionLogEntry)
-
-
-def is_verified(submission: Submission) -> bool:
-    """True when ``verification.json`` reports a passed replay of exactly these results."""
-    try:
-        claim = json.loads((submission.folder / VERIFICATION).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return False
-    return isinstance(claim, dict) and claim.get("ok") is True and claim.get("results_sha256") == submission.results_sha256

@@ -57,6 +57,8 @@ class GenerateConfig(BaseModel):
     shard_size: int = Field(100, gt=0, le=2000, description="scenes per Parquet shard")
     families: str = Field("all", description="task families: 'all' (the 10 of Table I), '+stiffness', or a comma list")
     private_splits: tuple[str, ...] = Field(("test",), description="splits whose ground truth goes to private/")
+    secret_id: str = Field("", description="keyed hash of the organiser's secret ('' = none): with a secret, the "
+                                           "private splits are challenge splits drawn from it")
     sequences: bool = Field(True, description="run the oracle on every scene and write its demonstration keyframes")
     keyframe_size: tuple[int, int] = Field((320, 240), description="width, height of the keyframe images")
     keyframe_format: Literal["jpeg", "png"] = Field(
@@ -94,6 +96,12 @@ class GenerateConfig(BaseModel):
         if any(r < 0 for r in v) or sum(v) <= 0:
             raise ValueError(f"split ratios must be non-negative and not all zero, got {v}")
         return v
+
+    def split_kind(self, split: str) -> str:
+        """``public``, ``reproducible`` (private, regenerable from the public seed) or ``challenge`` (from the secret)."""
+        if split not in self.private_splits:
+            return "public"
+        return "challenge" if self.secret_id else "reproducible"
 
     def recorded(self) -> dict:
         """The settings that determine the output bytes (stored in the manifest, checked on resume)."""

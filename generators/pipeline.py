@@ -7,6 +7,7 @@ settings is refused instead of mixing two datasets.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from collections.abc import Callable
@@ -18,13 +19,24 @@ import numpy as np
 import pyarrow.parquet as pq
 
 import shopvrb2
+from shopvrb2.errors import InvalidInputError
 from shopvrb2.generators.config import SPLITS, GenerateConfig, SceneSettings
+from shopvrb2.generators.secret import derive_key, derive_seed, secret_id
 from shopvrb2.generators.templates import resolve_families
-from shopvrb2.io.layout import DATA_DIR, PRIVATE_DIR, claim_output, sequence_path, shard_path
+from shopvrb2.io.layout import (
+    CHALLENGE_KEYS_PATH,
+    DATA_DIR,
+    PRIVATE_DIR,
+    atomic_write_text,
+    claim_output,
+    private_scenes_path,
+    sequence_path,
+    shard_path,
+)
 from shopvrb2.io.manifest import Manifest, ShardEntry, finish_dataset
 from shopvrb2.io.shards import sha256_file, write_shard
 from shopvrb2.parallel import make_executor
-from shopvrb2.records import GroundTruth, Keyframe, Scene
+from shopvrb2.records import GroundTruth, HiddenProperties, Keyframe, Scene
 
 
 @dataclass(frozen=True)
@@ -38,12 +50,18 @@ class ShardTask:
     start: int
     stop: int
     split_start: int  # first global index of the split: families cycle from there
-    path: Path
+    path: Path  # the public shard (a challenge split's scenes: under private/)
+    scene_seed: int = 0  # what the scenes are drawn from: the dataset seed, or a challenge split's secret seed
+    demo_seed: int = 0  # what the demonstrations' sensor noise is drawn from
+
+    @property
+    def kind(self) -> str:
+        return self.config.split_kind(self.split)
 
     @property
     def private_path(self) -> Path | None:
         """Where the withheld ground truth of this shard goes (None for public splits)."""
-        if self.split not in self.config.private_splits:
+        if self.kind != "reproducible":
             return None
         return self.path.parent.parent / shard_path(Path(), self.split, self.index, self.count, private=True)
 
@@ -99,15 +117,22 @@ def split_counts(total: int, ratios: tuple[float, float, float]) -> dict[str, in
     return dict(zip(SPLITS, counts, strict=True))
 
 
-def plan(config: GenerateConfig, out: Path) -> list[ShardTask]:
-    """Shard tasks in index order: train scenes first, then val, then test."""
+def plan(config: GenerateConfig, out: Path, secret: bytes | None = None) -> list[ShardTask]:
+    """Shard tasks in index order: train scenes first, then val, then test. A challenge split draws from
+    seeds derived from ``secret``, and its scene rows go under private/."""
+    if config.secret_id and (secret is None or secret_id(secret) != config.secret_id):
+        raise InvalidInputError("this job's challenge splits need the organiser's secret (--secret FILE) it was started with")
     tasks, start = [], 0
     for split, n in split_counts(config.scenes, config.split_ratios).items():
         count = math.ceil(n / config.shard_size)
+        challenge = config.split_kind(split) == "challenge"
+        scene_seed = derive_seed(secret, config.dataset, split, "scenes") if challenge else config.seed
+        demo_seed = derive_seed(secret, config.dataset, split, "demonstrations") if challenge else config.seed
         for i in range(count):
             lo = start + i * config.shard_size
             hi = min(lo + config.shard_size, start + n)
-            tasks.append(ShardTask(config, split, i, count, lo, hi, start, shard_path(out, split, i, count)))
+            path = private_scenes_path(out, split, i, count) if challenge else shard_path(out, split, i, count)
+            tasks.append(ShardTask(config, split, i, count, lo, hi, start, path, scene_seed, demo_seed))
         start += n
     return tasks
 
@@ -150,7 +175,7 @@ def _write_demonstrations(task: ShardTask, scenes: list[Scene]) -> list[str]:
     config = task.config
     sim, camera = _demonstrator(config.dataset, config.scene, config.keyframe_size, config.keyframe_format,
                                 config.keyframe_jpeg_quality)
-    demos = [demonstrate(sim, s, episode_seed(config.seed, s.index), camera) for s in scenes]
+    demos = [demonstrate(sim, s, episode_seed(task.demo_seed, s.index), camera) for s in scenes]
     write_shard(task.sequence_path, [k for d in demos for k in d.keyframes], Keyframe)
     return [d.outcome for d in demos]
 
@@ -164,7 +189,7 @@ def make_shard(task: ShardTask) -> ShardResult:
     t0 = time.perf_counter()
     generator = _generator(task.config.dataset, task.config.scene)
     templates = resolve_families(task.config.families)
-    scenes = [generator.make(i, task.config.seed, task.split, templates[(i - task.split_start) % len(templates)])
+    scenes = [generator.make(i, task.scene_seed, task.split, templates[(i - task.split_start) % len(templates)])
               for i in range(task.start, task.stop)]
     outcomes = _write_demonstrations(task, scenes) if task.sequence_path is not None else []
     if task.private_path is not None:  # written first: a public shard on disk implies its private one
@@ -176,17 +201,21 @@ def make_shard(task: ShardTask) -> ShardResult:
 
 def ground_truth_of(scene: Scene) -> GroundTruth:
     return GroundTruth(scene_id=scene.scene_id, family=scene.family, template_id=scene.template_id,
-                       program=scene.program, answer=scene.answer, goal=scene.goal, target=scene.target)
+                       program=scene.program, answer=scene.answer, goal=scene.goal, target=scene.target,
+                       hidden=[HiddenProperties(index=o.index, weight_g=o.weight_g, stiffness=o.stiffness)
+                               for o in scene.objects])
 
 
 def withhold(scene: Scene) -> Scene:
-    """The public copy of a scene whose task ground truth is kept private."""
-    return scene.model_copy(update={"program": [], "answer": [], "goal": "", "target": [], "ground_truth_withheld": True})
+    """The public copy of a scene of a private split: no task ground truth, family, template or hidden property."""
+    objects = [o.model_copy(update={"weight_g": None, "stiffness": None}) for o in scene.objects]
+    return scene.model_copy(update={"objects": objects, "family": "", "template_id": "", "program": [], "answer": [],
+                                    "goal": "", "target": [], "ground_truth_withheld": True})
 
 
 def generate(config: GenerateConfig, out: Path, *, workers: int = 1, executor: str = "local",
              on_start: Callable[[int, int], None] | None = None,
-             on_shard: Callable[[ShardResult], None] | None = None) -> GenerationSummary:
+             on_shard: Callable[[ShardResult], None] | None = None, secret: bytes | None = None) -> GenerationSummary:
     """Run (or resume) a generation job into ``out``.
 
     Args:
@@ -196,12 +225,13 @@ def generate(config: GenerateConfig, out: Path, *, workers: int = 1, executor: s
         executor: registered executor name.
         on_start: called with (scenes to make, scenes already done) before work starts.
         on_shard: called after every finished shard (progress bars).
+        secret: the organiser's secret (with ``config.secret_id`` set): private splits become challenge splits.
     """
     out = Path(out)
+    tasks = plan(config, out, secret)
     claim_output(out, config.recorded())
     for stale in [*(out / DATA_DIR).glob(".*.tmp"), *(out / PRIVATE_DIR).glob(".*.tmp"), *(out / "sequences").glob(".*.tmp")]:
         stale.unlink()  # a temp file left by a killed worker
-    tasks = plan(config, out)
     todo = [t for t in tasks if not _shard_done(t)]
     summary = GenerationSummary(out, split_counts(config.scenes, config.split_ratios))
     summary.skipped = sum(t.stop - t.start for t in tasks) - sum(t.stop - t.start for t in todo)
@@ -216,18 +246,24 @@ def generate(config: GenerateConfig, out: Path, *, workers: int = 1, executor: s
             if on_shard:
                 on_shard(result)
     summary.seconds = time.perf_counter() - t0
-    _finish(out, config, tasks)
+    _finish(out, config, tasks, secret)
     return summary
 
 
-def _finish(out: Path, config: GenerateConfig, tasks: list[ShardTask]) -> None:
+def _finish(out: Path, config: GenerateConfig, tasks: list[ShardTask], secret: bytes | None) -> None:
     def entry(t: ShardTask, path: Path) -> ShardEntry:
         return ShardEntry(path=path.relative_to(out).as_posix(), split=t.split, rows=t.stop - t.start,
                           first_index=t.start, sha256=sha256_file(path))
 
     manifest = Manifest(shopvrb2_version=shopvrb2.__version__, dataset=config.dataset, seed=config.seed,
                         settings=config.recorded(), counts=split_counts(config.scenes, config.split_ratios),
-                        shards=[entry(t, t.path) for t in tasks],
+                        shards=[entry(t, t.path) for t in tasks if t.kind != "challenge"],
                         sequence_shards=[entry(t, t.sequence_path) for t in tasks if t.sequence_path is not None],
-                        private_shards=[entry(t, t.private_path) for t in tasks if t.private_path is not None])
+                        private_shards=[entry(t, t.private_path) for t in tasks if t.private_path is not None],
+                        private_scene_shards=[entry(t, t.path) for t in tasks if t.kind == "challenge"],
+                        split_kinds={split: config.split_kind(split) for split in SPLITS})
+    challenge = [split for split in SPLITS if config.split_kind(split) == "challenge"]
+    if challenge:
+        keys = {split: derive_key(secret, config.dataset, split, "evaluation") for split in challenge}
+        atomic_write_text(out / CHALLENGE_KEYS_PATH, json.dumps(keys, indent=2, sort_keys=True) + "\n")
     finish_dataset(out, manifest)

@@ -95,15 +95,19 @@ def generate(
     families: Annotated[str, typer.Option(help="Task families: all (the 10 of Table I), +stiffness (adds the stiffness extension), or a comma list of names.")] = "all",
     sequences: Annotated[bool, typer.Option(help="Run the oracle on every scene and write its demonstration keyframes (sequences/).")] = True,
     keyframe_format: Annotated[str, typer.Option(help="Keyframe RGB encoding: jpeg (quality 95) or png (lossless; slower, 4x the bytes). Depth is always 16-bit PNG.")] = "jpeg",
+    secret: Annotated[Path | None, typer.Option(help="The organiser's secret file: the private (test) split becomes a challenge split drawn from it, with no public rows. Without it the test split is reproducible from the public seed.")] = None,
 ) -> None:
     """Generate scenes (sample, place, settle in MuJoCo, render RGB-D + masks) into Parquet splits."""
     from shopvrb2.catalog import OBJECT_SETS
     from shopvrb2.generators.config import DEFAULT_SCENES, DEFAULT_SPLIT_RATIOS, GenerateConfig, SceneSettings
     from shopvrb2.generators.pipeline import generate as run
+    from shopvrb2.generators.secret import read_secret, secret_id
 
     OBJECT_SETS.get(dataset)
     width, height = _parse_resolution(resolution)
+    secret_bytes = read_secret(secret) if secret is not None else None
     config = GenerateConfig(
+        secret_id=secret_id(secret_bytes) if secret_bytes else "",
         dataset=dataset, scenes=DEFAULT_SCENES[dataset] if scenes is None else scenes, seed=seed,
         split_ratios=_parse_ratios(split_ratios) if split_ratios else DEFAULT_SPLIT_RATIOS[dataset],
         shard_size=shard_size, families=families, scene=SceneSettings(width=width, height=height), sequences=sequences,
@@ -117,7 +121,7 @@ def generate(
         def on_start(todo: int, done: int) -> None:
             progress.update(bar, total=todo + done, completed=done)
 
-        summary = run(config, out, workers=n_workers, executor=executor,
+        summary = run(config, out, workers=n_workers, executor=executor, secret=secret_bytes,
                       on_start=on_start, on_shard=lambda r: progress.advance(bar, r.task.stop - r.task.start))
     table = Table(title=f"{dataset} → {out}", show_header=True)
     for column in ("split", "scenes"):
@@ -265,6 +269,12 @@ def evaluate(
     address: AddressOpt = None,
     agent_version: Annotated[str, typer.Option(help="Recorded in the submission metadata.")] = "",
     commit: Annotated[str, typer.Option(help="The agent's code commit, recorded in the submission metadata.")] = "",
+    grant: Annotated[str, typer.Option("--grant", help="Open ground-truth grants to the agent: a comma list of program, poses, attributes, hidden, planner. Runs with grants are never ranked.")] = "",
+    family: Annotated[list[str] | None, typer.Option("--family", help="Only this task family (repeatable): a partial run, verifiable but never ranked.")] = None,
+    scene: Annotated[list[int] | None, typer.Option("--scene", help="Only this scene index (repeatable): a partial run, verifiable but never ranked.")] = None,
+    name: Annotated[str, typer.Option("--name", help="The entry's name on the leaderboard (default: the agent).")] = "",
+    sandbox: Annotated[bool, typer.Option(help="Confine the agent's process with Landlock so it cannot read the dataset or the results (where the kernel allows).")] = True,
+    sign_key: Annotated[Path | None, typer.Option(help="The organiser's Ed25519 private key ('shopvrb2 keygen'): sign the results.")] = None,
 ) -> None:
     """Run an agent closed-loop on a split; print the success and failure-type tables; write a submission."""
     from shopvrb2.evaluator.evaluate import EvaluationConfig, write_reports
@@ -274,7 +284,9 @@ def evaluate(
     config = EvaluationConfig(agent=agent, root=str(data), split=split, track=track, seed=seed,
                               max_primitives=max_primitives, disturb=disturb, isolation="inline" if inline else "process",
                               call_timeout=call_timeout, episodes=episodes, record=record, agent_version=agent_version,
-                              commit=commit)
+                              commit=commit, grants=tuple(g for g in grant.split(",") if g), families=tuple(family or ()),
+                              scenes=tuple(scene or ()), name=name, sandbox=sandbox,
+                              sign_key=str(sign_key) if sign_key else "")
     name = Path(agent.partition(":")[0]).stem.replace("/", "_") or "agent"
     out = out or Path("results") / f"{name}-{split}-{track}{'-disturb' if disturb else ''}"
     n_workers = _workers(workers)
@@ -303,14 +315,34 @@ def serve(
     agent: Annotated[str, typer.Argument(help="The agent to host (as for 'evaluate').")],
     port: Annotated[int, typer.Option(help="TCP port to listen on.")] = 5555,
     host: Annotated[str, typer.Option(help="Interface to bind (* = all).")] = "*",
+    scores: Annotated[Path | None, typer.Option(help="Write the per-family scores a hosted evaluation sends at its end to this JSON file.")] = None,
 ) -> None:
     """Host an agent over ZMQ, so 'shopvrb2 evaluate tcp://HOST:PORT' can run it from another process or machine."""
     from shopvrb2.evaluator.loading import load_agent_factory
     from shopvrb2.evaluator.remote import serve as run
+    from shopvrb2.io.layout import atomic_write_text
+
+    def on_scores(payload: dict) -> None:
+        overall = payload.get("overall", {})
+        err_console.print(f"hosted evaluation finished: {overall.get('successes')}/{overall.get('n')} successes; "
+                          + ", ".join(f"{k} {v['successes']}/{v['n']}" for k, v in payload.get("families", {}).items()))
+        if scores is not None:
+            atomic_write_text(scores, json.dumps(payload, indent=2, sort_keys=True) + "\n")
 
     load_agent_factory(agent)
     err_console.print(f"serving {agent} on tcp://{host}:{port} (Ctrl-C to stop)")
-    run(agent, f"tcp://{host}:{port}")
+    run(agent, f"tcp://{host}:{port}", on_scores=on_scores)
+
+
+@app.command()
+def keygen(
+    out: Annotated[Path, typer.Option("--out", "-o", help="Key file prefix: writes PREFIX.key (private, keep it) and PREFIX.pub.")] = Path("organiser"),
+) -> None:
+    """Make the organiser's Ed25519 key pair: evaluate/verify --sign-key PREFIX.key, leaderboard --public-key PREFIX.pub."""
+    from shopvrb2.evaluator.signing import keygen as make
+
+    private, public = make(out)
+    console.print(f"private key → {private} (keep it secret)   public key → {public} (give it to the leaderboard)")
 
 
 @app.command()
@@ -320,6 +352,7 @@ def verify(
     workers: WorkersOpt = None,
     executor: ExecutorOpt = "local",
     address: AddressOpt = None,
+    sign_key: Annotated[Path | None, typer.Option(help="The organiser's Ed25519 private key: sign a reproduced submission (signature.json) for the leaderboard.")] = None,
 ) -> None:
     """Validate a submission and replay its action logs in the simulator; reject any episode whose claim differs.
 
@@ -327,9 +360,12 @@ def verify(
     """
     from shopvrb2.evaluator.verify import verify as run
 
-    report = run(submission, data, workers=_workers(workers), executor=executor, address=address)
+    report = run(submission, data, workers=_workers(workers), executor=executor, address=address, sign_key=sign_key)
+    for note in report.notes + [f"off protocol (never ranked): {d}" for d in report.off_protocol]:
+        console.print(f"[yellow]note[/yellow]: {note}", highlight=False)
     if report.ok:
-        console.print(f"[green]verified[/green]: all {report.episodes} episodes reproduced by replay → {submission}/verification.json")
+        signed = f" and {submission}/signature.json (signed)" if sign_key else ""
+        console.print(f"[green]verified[/green]: all {report.episodes} episodes reproduced by replay → {submission}/verification.json{signed}")
         return
     table = Table(title=f"{len(report.rejected)} of {report.episodes} episodes rejected")
     table.add_column("scene")
@@ -344,13 +380,18 @@ def verify(
 def leaderboard(
     submissions: Annotated[list[Path], typer.Argument(help="Submission folders (verified ones are marked).")],
     out: Annotated[Path, typer.Option("--out", "-o", help="Folder for the static site (index.html).")] = Path("site"),
+    public_key: Annotated[Path | None, typer.Option(help="The organiser's Ed25519 public key (PREFIX.pub from 'shopvrb2 keygen'): only what it signed is verified.")] = None,
+    fingerprint: Annotated[str | None, typer.Option(help="The official dataset's fingerprint (sha256 of its manifest.json): runs on any other dataset are not verified.")] = None,
 ) -> None:
     """Render a static HTML leaderboard ranked by overall success, with per-family columns and failure types."""
     from shopvrb2.evaluator.leaderboard import load_entry, render_leaderboard
+    from shopvrb2.evaluator.signing import load_public_key
 
-    entries = [load_entry(s) for s in submissions]
+    key = load_public_key(public_key) if public_key is not None else None
+    entries = [load_entry(s, public_key=key, fingerprint=fingerprint) for s in submissions]
     page = render_leaderboard(entries, out)
-    console.print(f"{len(entries)} submissions ({sum(e.verified for e in entries)} verified) → {page}")
+    console.print(f"{len(entries)} submissions ({sum(e.verified for e in entries)} verified, "
+                  f"{sum(e.ranked for e in entries)} ranked) → {page}")
 
 
 def _one_line(exc: BaseException) -> str:

@@ -64,7 +64,7 @@ class ShopVrb2Env(gym.Env):
 
     def _observation(self) -> dict:
         robot = self.sim.robot_state()
-        robot_vec = np.array([*robot.eef_position, *robot.eef_orientation, robot.gripper_opening, *robot.wrist_force])
+        robot_vec = np.array([*robot.eef_position, *robot.eef_orientation, robot.gripper_opening, *self.sim.robot.wrist_force()])
         objects = np.zeros((MAX_OBJECTS, OBJECT_FEATURES))
         for o in self.sim.object_states()[:MAX_OBJECTS]:
             measured = [UNKNOWN if o.weight_g is None else o.weight_g, UNKNOWN if o.stiffness is None else o.stiffness]

@@ -16,7 +16,7 @@ from typing import Annotated, Literal, Union, get_args, get_origin
 import pyarrow as pa
 from pydantic import BaseModel, ConfigDict, Field
 
-SCHEMA_VERSION = "1.0"
+SCHEMA_VERSION = "2.0"
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
@@ -61,8 +61,10 @@ class SceneObject(Record):
     material: str
     colour: str
     rgba: tuple[float, float, float, float]
-    weight_g: float = Field(description="ground-truth weight in grams (hidden from agents)")
-    stiffness: float = Field(description="ground-truth contact stiffness in N/m (hidden from agents)")
+    weight_g: float | None = Field(description="ground-truth weight in grams (hidden from agents; None in the "
+                                   "public rows of a private split)")
+    stiffness: float | None = Field(description="ground-truth contact stiffness in N/m (hidden from agents; None in "
+                                    "the public rows of a private split)")
     movability: str
     stackable: bool
     stack_base: bool
@@ -131,6 +133,14 @@ class ProgramNode(Record):
         return f"{self.type}[{self.value}]" if self.value else self.type
 
 
+class HiddenProperties(Record):
+    """An object's ground-truth hidden properties, opened by the ``hidden`` grant."""
+
+    index: int
+    weight_g: float
+    stiffness: float
+
+
 class GroundTruth(Record):
     """The ground truth of one scene's task, kept in a private file for withheld splits."""
 
@@ -141,6 +151,7 @@ class GroundTruth(Record):
     answer: list[float] = Field(description="query answer: grams for weight queries, in object order")
     goal: str = Field(description="final action: pick_up, move_to[left|right] or stack; empty for queries")
     target: list[int] = Field(description="goal objects (for stack, top first)")
+    hidden: list[HiddenProperties] = Field(default_factory=list, description="every object's weight and stiffness")
 
 
 class Scene(Record):
@@ -205,7 +216,6 @@ class RobotState(Record):
     eef_orientation: Quat = Field(description="grip-site orientation, wxyz")
     gripper_opening: float = Field(description="distance between the fingers (m, 0.08 = open)")
     gripper_closing: bool = Field(False, description="the fingers are commanded closed")
-    wrist_force: Vec3 = Field(description="wrist force sensor reading in the world frame (N)")
     arm_qpos: list[float] = Field(description="the 7 arm joint angles (rad)")
 
 
@@ -286,20 +296,49 @@ class VisibleObject(Record):
     colour: str
 
 
+class GrantedObject(Record):
+    """An object's catalog attributes and initial pose, opened by the ``attributes`` grant."""
+
+    index: int
+    name: str
+    shape: str
+    size: str
+    material: str
+    colour: str
+    stackable: bool
+    stack_base: bool
+    pickupable: bool
+    position: Vec3 = Field(description="initial position, world frame (m)")
+
+
+class GrantedTruth(Record):
+    """The ground truth the evaluator opened for a privileged agent (see ``shopvrb2.evaluator.grants``):
+    only the parts of the opened grants are filled."""
+
+    grants: list[str] = Field(default_factory=list, description="the grants opened for this run")
+    program: list[ProgramNode] = Field(default_factory=list, description="program grant: the ground-truth program")
+    family: str = Field("", description="program grant")
+    goal: str = Field("", description="program grant")
+    target: list[int] = Field(default_factory=list, description="program grant")
+    objects: list[GrantedObject] = Field(default_factory=list, description="attributes grant")
+    hidden: list[HiddenProperties] = Field(default_factory=list, description="hidden grant")
+
+
 class EpisodeInfo(Record):
-    """What ``Agent.reset`` receives: the instruction and the fixed facts of the episode."""
+    """What ``Agent.reset`` receives: the instruction and the fixed facts of the episode (nothing else: no
+    path, no simulator seed, no ground truth unless a grant opens it)."""
 
     scene_id: str
     dataset: str
     split: str
     index: int
-    seed: int
+    seed: int = Field(description="agent seed, for the agent's own randomness; unrelated to the simulator's")
     instruction: str
     track: Literal["state", "vision"]
     max_primitives: int
     camera: Camera
     objects: list[VisibleObject] = Field(default_factory=list, description="state track only")
-    dataset_root: str = Field("", description="the dataset folder (privileged agents such as the oracle read it)")
+    granted: GrantedTruth | None = Field(None, description="ground truth of the opened grants (None: no grant)")
 
 
 class Observation(Record):
@@ -318,6 +357,8 @@ class Observation(Record):
     objects: list[ObjectState] = Field(default_factory=list)
     rgb: bytes = b""
     depth: bytes = b""
+    granted_objects: list[ObjectState] = Field(default_factory=list, description="poses grant: the ground-truth "
+                                               "object states (vision track; empty without the grant)")
 
 
 class EpisodeResult(Record):
@@ -367,6 +408,15 @@ class SubmissionMetadata(Record):
     disturb: bool = False
     max_primitives: int
     episodes: int
+    name: str = Field("", description="the entry's name on the leaderboard (default: the agent)")
+    split_kind: str = Field("public", description="public, reproducible or challenge (from the manifest)")
+    grants: list[str] = Field(default_factory=list, description="ground-truth grants opened (ranked only when empty)")
+    partial: bool = Field(False, description="a filtered run (--episodes, --family, --scene): verifiable, never ranked")
+    filters: dict[str, str] = Field(default_factory=dict, description="the filters of a partial run")
+    weight_profile: str = Field("default", description="the hidden-weight profile of the dataset")
+    protocol_version: str = Field("", description="benchmark protocol version the run followed")
+    mujoco_version: str = ""
+    sandbox: str = Field("", description="how the agent process was confined: landlock, none (why), hosted, inline")
 
 
 # ----------------------------------------------------------------------------------------------------

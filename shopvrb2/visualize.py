@@ -30,7 +30,7 @@ def draw_scene(scene: Scene, alpha: float = 0.45) -> np.ndarray:
         cv2.drawContours(canvas, contours, -1, tuple(int(c) for c in colour), 2)
     for obj in scene.objects:
         u, v, _ = obj.pixel_coords
-        label = f"{obj.index} {obj.colour} {obj.material} {obj.name} {obj.weight_g:.1f} g"
+        label = f"{obj.index} {obj.colour} {obj.material} {obj.name} {'?' if obj.weight_g is None else f'{obj.weight_g:.1f}'} g"
         org = (int(np.clip(u - 60, 2, canvas.shape[1] - 200)), int(np.clip(v, 14, canvas.shape[0] - 4)))
         cv2.putText(canvas, label, org, cv2.FONT_HERSHEY_SIMPLEX, 0.42, (0, 0, 0), 3, cv2.LINE_AA)
         cv2.putText(canvas, label, org, cv2.FONT_HERSHEY_SIMPLEX, 0.42, (255, 255, 255), 1, cv2.LINE_AA)

@@ -17,6 +17,9 @@ def shard_paths(root: Path | str, split: str) -> list[Path]:
     manifest = read_manifest(root)
     if split not in manifest.counts:
         raise InvalidInputError(f"unknown split {split!r}; {root} has: {', '.join(manifest.counts)}")
+    if manifest.split_kind(split) == "challenge":
+        raise DatasetFileError(f"split {split!r} of {root} is a challenge split: it publishes no rows (counts and "
+                               "fingerprint only); its organiser evaluates agents on it (docs/challenge.md)")
     paths = [root / s.path for s in manifest.shards if s.split == split]
     for path in paths:
         if not path.exists():
@@ -52,15 +55,34 @@ def load_ground_truth(root: Path | str, split: str = "test") -> dict[str, Ground
     manifest = read_manifest(root)
     paths = [root / s.path for s in manifest.private_shards if s.split == split]
     if not paths:
-        raise DatasetFileError(f"{root}: no private ground truth for split {split!r} (it was generated public, "
-                               "or private/ was removed for release)")
+        raise DatasetFileError(f"{root}: no private ground truth for split {split!r} (it was generated public)")
+    _check_private(root, split, paths)
     return {gt.scene_id: gt for path in paths for gt in read_shard(path, GroundTruth)}
+
+
+def _check_private(root: Path, split: str, paths: list[Path]) -> None:
+    if not all(p.exists() for p in paths):
+        raise DatasetFileError(f"split {split!r} of {root} is private and this folder has no private/ (a public "
+                               "release): the dataset's organiser holds its ground truth; evaluate on train or val, "
+                               "or submit to the organiser's hosted evaluation (docs/challenge.md)")
+
+
+def _challenge_scenes(root: Path, split: str, images: bool) -> list[Scene]:
+    manifest = read_manifest(root)
+    paths = [root / s.path for s in manifest.private_scene_shards if s.split == split]
+    _check_private(root, split, paths)
+    columns = None if images else [f for f in Scene.model_fields if f not in ("image", "depth")]
+    empty = {"bytes": b"", "path": ""}
+    return [Scene.model_validate(row if images else {**row, "image": empty, "depth": empty})
+            for path in paths for row in read_table(path, columns=columns).to_pylist()]
 
 
 def load_episodes(root: Path | str, split: str = "test", images: bool = True) -> list[Scene]:
     """The scenes of ``split`` with their task ground truth filled in from ``private/`` where it was withheld
     (for the evaluator and privileged agents; never hand these to an agent under test). ``images=False``
     leaves the rendered RGB and depth out (empty), which the simulator does not need."""
+    if read_manifest(root).split_kind(split) == "challenge":
+        return _challenge_scenes(Path(root), split, images)
     if images:
         scenes = load(root, split)
     else:
@@ -71,9 +93,16 @@ def load_episodes(root: Path | str, split: str = "test", images: bool = True) ->
     if not any(s.ground_truth_withheld for s in scenes):
         return scenes
     truth = load_ground_truth(root, split)
-    fields = ("program", "answer", "goal", "target")
-    return [s.model_copy(update={f: getattr(truth[s.scene_id], f) for f in fields}) if s.ground_truth_withheld else s
-            for s in scenes]
+    return [with_ground_truth(s, truth[s.scene_id]) if s.ground_truth_withheld else s for s in scenes]
+
+
+def with_ground_truth(scene: Scene, truth: GroundTruth) -> Scene:
+    """A withheld public scene with its private ground truth (task and hidden properties) filled back in."""
+    hidden = {h.index: h for h in truth.hidden}
+    objects = [o.model_copy(update={"weight_g": hidden[o.index].weight_g, "stiffness": hidden[o.index].stiffness})
+               if o.index in hidden else o for o in scene.objects]
+    fields = ("family", "template_id", "program", "answer", "goal", "target")
+    return scene.model_copy(update={"objects": objects, **{f: getattr(truth, f) for f in fields}})
 
 
 def load_sequences(root: Path | str, split: str = "train") -> dict[str, list[Keyframe]]:
@@ -118,7 +147,8 @@ class SceneDataset:
             "image": torch.from_numpy(np.ascontiguousarray(rgb.transpose(2, 0, 1))),
             "depth": torch.from_numpy(depth.astype(np.float32) / 1000.0),
             "masks": torch.from_numpy(masks.astype(bool)),
-            "weights_g": torch.tensor([o.weight_g for o in scene.objects], dtype=torch.float32),
+            "weights_g": torch.tensor([float("nan") if o.weight_g is None else o.weight_g for o in scene.objects],
+                                      dtype=torch.float32),
             "scene": scene,
         }
 

@@ -10,6 +10,8 @@
       data/val-00000-of-00010.parquet
       data/test-00000-of-00010.parquet           (test ground truth withheld: program/answer/goal/target empty)
       private/test-ground-truth-00000-of-00010.parquet   the withheld ground truth, for scoring; omit when publishing
+      private/test-scenes-00000-of-00010.parquet         a challenge split's scenes (no public rows at all)
+      private/challenge-keys.json                         evaluation noise keys of the challenge splits
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from pathlib import Path
 
 from shopvrb2.errors import OutputDirError
 
-FORMAT_VERSION = "1.0"
+FORMAT_VERSION = "2.0"  # 2.0: private splits (reproducible / challenge), no wrist force in keyframes
 CARD_PATH = "README.md"
 MANIFEST_PATH = "manifest.json"
 JOB_PATH = ".shopvrb2-job.json"
@@ -32,10 +34,17 @@ PRIVATE_PATTERN = "private/{split}-ground-truth-{index:05d}-of-{count:05d}.parqu
 SPLIT_GLOB = "data/{split}-*.parquet"
 SEQUENCE_PATTERN = "sequences/{split}-{index:05d}-of-{count:05d}.parquet"
 PRIVATE_SEQUENCE_PATTERN = "private/sequences-{split}-{index:05d}-of-{count:05d}.parquet"
+PRIVATE_SCENES_PATTERN = "private/{split}-scenes-{index:05d}-of-{count:05d}.parquet"  # challenge splits: no public rows
+CHALLENGE_KEYS_PATH = "private/challenge-keys.json"  # evaluation noise keys of the challenge splits
 
 
 def shard_path(root: Path, split: str, index: int, count: int, private: bool = False) -> Path:
     return root / (PRIVATE_PATTERN if private else SHARD_PATTERN).format(split=split, index=index, count=count)
+
+
+def private_scenes_path(root: Path, split: str, index: int, count: int) -> Path:
+    """Where a challenge split's scene rows go: only under private/ (its images and poses would be a lookup table)."""
+    return root / PRIVATE_SCENES_PATTERN.format(split=split, index=index, count=count)
 
 
 def sequence_path(root: Path, split: str, index: int, count: int, private: bool = False) -> Path:

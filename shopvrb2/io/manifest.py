@@ -33,6 +33,13 @@ class Manifest(BaseModel):
     shards: list[ShardEntry]
     private_shards: list[ShardEntry] = []
     sequence_shards: list[ShardEntry] = []  # oracle demonstrations (Keyframe rows); private splits' under private/
+    private_scene_shards: list[ShardEntry] = []  # challenge splits: the scene rows, only under private/
+    split_kinds: dict[str, str] = {}  # split → public, reproducible (private, from the public seed) or challenge
+
+    def split_kind(self, split: str) -> str:
+        """How ``split`` is published: public, reproducible or challenge."""
+        return self.split_kinds.get(split, "reproducible" if any(s.split == split for s in self.private_shards)
+                                    else "public")
 
     @field_validator("counts")
     @classmethod
@@ -59,6 +66,12 @@ def read_manifest(root: Path) -> Manifest:
     if not path.exists():
         raise DatasetFileError(f"{root}: no {MANIFEST_PATH}; not a finished shopvrb2 dataset (run 'shopvrb2 generate --out {root}')")
     try:
-        return Manifest.model_validate(json.loads(path.read_text()))
+        payload = json.loads(path.read_text())
+        version = str(payload.get("format_version", "?")) if isinstance(payload, dict) else "?"
+        if version.split(".")[0] != FORMAT_VERSION.split(".")[0]:
+            raise DatasetFileError(f"{root}: dataset format {version}, this shopvrb2 reads format {FORMAT_VERSION}; "
+                                   "regenerate it with 'shopvrb2 generate' (same seed and settings) or install the "
+                                   "shopvrb2 that wrote it")
+        return Manifest.model_validate(payload)
     except (json.JSONDecodeError, ValidationError) as exc:
         raise DatasetFileError(f"{path}: malformed manifest ({str(exc).splitlines()[0]})") from None

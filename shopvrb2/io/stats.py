@@ -28,16 +28,17 @@ def dataset_stats(root: Path | str) -> dict:
     program_lengths: list[int] = []
     vocabulary: set[str] = set()
     for split, n in manifest.counts.items():
-        if n == 0:
+        if n == 0 or manifest.split_kind(split) == "challenge":  # a challenge split publishes no rows
             continue
         for path in shard_paths(root, split):
             table = read_table(path, columns=["objects", "attempts", "instruction", "family", "program",
                                               "instruction_resamples"])
             attempts += table.column("attempts").to_pylist()
-            families.update(table.column("family").to_pylist())
+            families.update(f for f in table.column("family").to_pylist() if f)  # '' = withheld
             for family, resamples in zip(table.column("family").to_pylist(),
                                          table.column("instruction_resamples").to_pylist(), strict=True):
-                family_resampled[family] += resamples > 0
+                if family:
+                    family_resampled[family] += resamples > 0
             for text in table.column("instruction").to_pylist():
                 words = re.findall(r"[a-z0-9'-]+", text.lower())
                 lengths.append(len(words))
@@ -48,7 +49,8 @@ def dataset_stats(root: Path | str) -> dict:
                 for o in objects:
                     for k, counter in attributes.items():
                         counter[o[k]] += 1
-                    weights.setdefault(o["name"], []).append(o["weight_g"])
+                    if o["weight_g"] is not None:  # withheld in a private split's public rows
+                        weights.setdefault(o["name"], []).append(o["weight_g"])
                     halves["left (y<0)" if o["position"][1] < 0 else "right (y>0)"] += 1
     weight_table = {
         name: {"count": len(w), "min": float(np.min(w)), "median": float(np.median(w)), "max": float(np.max(w))}
@@ -59,6 +61,7 @@ def dataset_stats(root: Path | str) -> dict:
         "seed": manifest.seed,
         "format_version": manifest.format_version,
         "splits": manifest.counts,
+        "split_kinds": {split: manifest.split_kind(split) for split in manifest.counts},
         "scenes": sum(manifest.counts.values()),
         "shards": len(manifest.shards),
         "objects_per_scene": dict(sorted(per_scene.items())),

@@ -238,7 +238,7 @@ class Simulation:
         quat = np.zeros(4)
         mujoco.mju_mat2Quat(quat, rot.flatten())
         return RobotState(eef_position=tuple(pos.tolist()), eef_orientation=tuple(quat.tolist()),
-                          gripper_opening=self.robot.opening(), gripper_closing=self.robot.closing(), wrist_force=tuple(self.robot.wrist_force().tolist()),
+                          gripper_opening=self.robot.opening(), gripper_closing=self.robot.closing(),
                           arm_qpos=self.data.qpos[self.world.arm_qpos].tolist())
 
     def state_digest(self) -> bytes:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from shopvrb2.evaluator.codes import ExitCode
+from shopvrb2.evaluator.signing import PROTOCOL_VERSION
 from shopvrb2.records import EpisodeResult, SubmissionMetadata
 
 
@@ -29,5 +30,6 @@ def episode_result(index: int, family: str, code: ExitCode, **fields) -> Episode
 def submission_metadata(**fields) -> SubmissionMetadata:
     """Metadata of a hand-made submission (``agent`` and ``episodes`` usually given)."""
     row = dict(agent="oracle", agent_version="1.0", track="state", commit="abc123def4567890", shopvrb2_version="0.1.0",
-               dataset="SHOP-VRB2", dataset_fingerprint="f" * 64, split="test", seed=0, max_primitives=50, episodes=7)
+               dataset="SHOP-VRB2", dataset_fingerprint="f" * 64, split="test", seed=0, max_primitives=60, episodes=7,
+               protocol_version=PROTOCOL_VERSION, split_kind="reproducible")
     return SubmissionMetadata(**{**row, **fields})

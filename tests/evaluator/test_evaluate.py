@@ -17,6 +17,7 @@ import pytest
 
 from shopvrb2.evaluator.disturb import disturbance_for
 from shopvrb2.evaluator.evaluate import EvaluationConfig, evaluate, write_reports
+from shopvrb2.evaluator.grants import GRANTS
 from shopvrb2.evaluator.loading import load_agent_factory
 from shopvrb2.evaluator.protocol import done, primitive
 from shopvrb2.evaluator.remote import serve
@@ -174,7 +175,7 @@ def test_vision_track_plans_from_the_agents_estimate(small_dataset):
             "position": (target.position[0] + 0.07, target.position[1], target.position[2])}))):
         agent = _Pick(estimate)
         result, _ = run_episode(sim, scene, InProcessAgent(agent), track="vision", seed=3,
-                                frames=_frames(sim), dataset_root=str(small_dataset))
+                                frames=_frames(sim))
         outcomes[name] = result
         first = agent.observations[0]
         assert not first.objects and first.rgb[:4] == b"\x89PNG" and first.depth[:4] == b"\x89PNG"
@@ -194,7 +195,7 @@ def test_the_oracle_recovers_from_a_dropped_object(small_dataset):
     disturbance = disturbance_for(1, seed=4)
     assert disturbance.kind == "drop"
     result, log = run_episode(sim, scene, InProcessAgent(load_agent_factory("oracle")()), track="state", seed=4,
-                              disturbance=disturbance, dataset_root=str(small_dataset))
+                              disturbance=disturbance, grants=GRANTS)
     assert result.disturbance == "drop" and "fingers opened" in result.detail
     assert result.failed_primitives >= 1 and result.code == "task_success", result.detail
 

@@ -10,13 +10,18 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
+from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey
 from factories import submission_metadata
 
 from shopvrb2.errors import InvalidInputError
 from shopvrb2.evaluator.codes import CATEGORIES, ExitCode
 from shopvrb2.evaluator.leaderboard import load_entry, rank_entries, render_leaderboard
+from shopvrb2.evaluator.signing import sign_submission
 from shopvrb2.io.shards import write_shard
-from shopvrb2.records import EpisodeResult
+from shopvrb2.records import ActionLogEntry, EpisodeResult
+
+ORGANISER = Ed25519PrivateKey.generate()
+PUBLIC = ORGANISER.public_key()
 
 FAMILIES = ("measure_weight_single", "stack", "stack_order")
 
@@ -59,10 +64,15 @@ def _submission(
     metadata = submission_metadata(agent=agent, agent_version=version, commit=f"{agent}0123456789abcdef",
                                    episodes=len(results))
     (folder / "metadata.json").write_text(metadata.model_dump_json(indent=2))
-    sha = write_shard(folder / "results.parquet", results, EpisodeResult)
+    write_shard(folder / "results.parquet", results, EpisodeResult)
+    write_shard(folder / "actions.parquet", [], ActionLogEntry)
     if verify:
-        (folder / "verification.json").write_text(json.dumps({"ok": True, "results_sha256": sha}))
+        sign_submission(folder, ORGANISER, kind="evaluated")
     return folder
+
+
+def _entry(folder: Path, **kw):
+    return load_entry(folder, public_key=PUBLIC, **kw)
 
 
 def _results(result, successes: int, n: int) -> list[EpisodeResult]:
@@ -76,8 +86,8 @@ def _results(result, successes: int, n: int) -> list[EpisodeResult]:
 
 @pytest.fixture
 def submissions(tmp_path, result):
-    """Three submissions: 'alpha' 8/10 verified, 'beta' 16/20 unverified (same rate, more episodes),
-    'gamma' 3/10 verified."""
+    """Three submissions: 'alpha' 8/10 signed, 'beta' 16/20 unsigned (same rate, more episodes),
+    'gamma' 3/10 signed."""
     root = tmp_path / "submissions"
     return [
         _submission(root / "alpha", "alpha", _results(result, 8, 10), verify=True),
@@ -90,27 +100,33 @@ def test_load_entry_recomputes_from_rows(submissions):
     alpha = submissions[0]
     # a claimed summary is never read
     (alpha / "summary.json").write_text(json.dumps({"overall": {"rate": 1.0}}))
-    entry = load_entry(alpha)
-    assert entry.name == "alpha" and entry.verified
+    entry = _entry(alpha)
+    assert entry.name == "alpha" and entry.verified and entry.ranked
     assert (entry.summary.overall.n, entry.summary.overall.successes) == (10, 8)
     assert [f.family for f in entry.summary.families] == list(FAMILIES)
-    assert load_entry(alpha, name="alpha (rerun)").name == "alpha (rerun)"
-    assert [e.name for e in rank_entries([load_entry(s) for s in submissions])] == ["beta", "alpha", "gamma"]
+    assert _entry(alpha, name="alpha (rerun)").name == "alpha (rerun)"
+    # only verified entries are ranked: the unsigned beta comes after them despite its rate and size
+    assert [e.name for e in rank_entries([_entry(s) for s in submissions])] == ["alpha", "gamma", "beta"]
+    assert not load_entry(alpha).verified, "without the organiser's key nothing is verified"
 
 
 def test_tampered_results_are_not_verified(submissions, result):
     alpha = submissions[0]
     rows = _results(result, 8, 10)
     rows[9] = rows[9].model_copy(update={"code": ExitCode.TASK_SUCCESS.value, "success": True})
-    write_shard(alpha / "results.parquet", rows, EpisodeResult)  # changed after verification.json was written
-    entry = load_entry(alpha)
-    assert not entry.verified and entry.summary.overall.successes == 9
-    claim = json.loads((alpha / "verification.json").read_text())
-    claim["results_sha256"] = hashlib.sha256((alpha / "results.parquet").read_bytes()).hexdigest()
-    (alpha / "verification.json").write_text(json.dumps({**claim, "ok": False}))
-    assert not load_entry(alpha).verified  # a failed replay is not a verification either
-    (alpha / "verification.json").write_text("{not json")
-    assert not load_entry(alpha).verified
+    write_shard(alpha / "results.parquet", rows, EpisodeResult)  # changed after the organiser signed
+    entry = _entry(alpha)
+    assert not entry.verified and not entry.ranked and entry.summary.overall.successes == 9
+    assert "results.parquet differs from the signed one" in entry.labels[0]
+    # a self-written verification.json naming the new results' sha256 proves nothing
+    sha = hashlib.sha256((alpha / "results.parquet").read_bytes()).hexdigest()
+    (alpha / "verification.json").write_text(json.dumps({"ok": True, "results_sha256": sha}))
+    assert not _entry(alpha).verified
+    # nor does a signature the submitter made with a key of their own
+    sign_submission(alpha, Ed25519PrivateKey.generate(), kind="evaluated")
+    assert not _entry(alpha).verified and "not signed by the configured organiser key" in _entry(alpha).labels[0]
+    (alpha / "signature.json").write_text("{not json")
+    assert not _entry(alpha).verified
 
 
 def test_missing_or_malformed_files_name_the_file(submissions):
@@ -152,18 +168,19 @@ def test_rows_that_are_not_episode_results_are_refused(tmp_path, result):
 
 
 def test_leaderboard_renders_in_headless_chromium(submissions, tmp_path):
-    page = render_leaderboard([load_entry(s) for s in submissions], tmp_path / "site")
+    page = render_leaderboard([_entry(s) for s in submissions], tmp_path / "site")
     assert page == tmp_path / "site" / "index.html"
     html = page.read_text(encoding="utf-8")
     assert not re.search(r"<(script|link|img)\b|\bsrc=|https?://", html)  # no external resources
     dom = _dump_dom(page, tmp_path)
     rows = re.findall(
-        r'<tr class="entry" data-agent="([^"]+)" data-verified="(true|false)">(.*?)</tr>', dom, flags=re.S
+        r'<tr class="entry" data-agent="([^"]+)" data-verified="(true|false)" data-ranked="(?:true|false)">(.*?)</tr>',
+        dom, flags=re.S
     )
     assert [(agent, verified) for agent, verified, _ in rows] == [
-        ("beta", "false"),
         ("alpha", "true"),
         ("gamma", "true"),
+        ("beta", "false"),
     ]
     cells = {
         agent: [
@@ -172,9 +189,9 @@ def test_leaderboard_renders_in_headless_chromium(submissions, tmp_path):
         ]
         for agent, _, body in rows
     }
-    assert [cells[a][0] for a in ("beta", "alpha", "gamma")] == ["1", "2", "3"]  # rank
+    assert [cells[a][0] for a in ("alpha", "gamma", "beta")] == ["1", "2", "–"]  # rank; beta is not ranked
     assert cells["alpha"][1:8] == [
-        "alpha ✓ verified by replay",
+        "alpha ✓ verified (signed by the organiser)",
         "1.0",
         "state",
         "alpha0123456",
@@ -182,14 +199,15 @@ def test_leaderboard_renders_in_headless_chromium(submissions, tmp_path):
         "80.0",
         "49.0–94.3",
     ]
-    assert cells["beta"][1] == "beta ✗ not verified" and cells["gamma"][1] == "gamma ✓ verified by replay"
-    assert 'title="alpha0123456789abcdef"' in rows[1][2]  # the full commit on hover
+    assert cells["beta"][1].startswith("beta ✗ not verified not verified: no valid signature.json")
+    assert cells["gamma"][1] == "gamma ✓ verified (signed by the organiser)"
+    assert 'title="alpha0123456789abcdef"' in rows[0][2]  # the full commit on hover
     # per-family columns, in Table I order: alpha's episodes 0-7 succeed; family = index mod 3 → 3/4, 3/3, 2/3
     assert re.findall(r'<th class="family">([^<]+)</th>', dom) == list(FAMILIES)
-    family = dict(re.findall(r'<td class="family" data-family="([^"]+)">([^<]+)</td>', rows[1][2]))
+    family = dict(re.findall(r'<td class="family" data-family="([^"]+)">([^<]+)</td>', rows[0][2]))
     assert family == {"measure_weight_single": "75.0", "stack": "100.0", "stack_order": "66.7"}
     # the failure breakdown: one column per outcome category
-    shares = dict(re.findall(r'data-category="([^"]+)">([^<]+)</td>', rows[2][2]))
+    shares = dict(re.findall(r'data-category="([^"]+)">([^<]+)</td>', rows[1][2]))
     assert list(shares) == list(CATEGORIES)
     assert (
         shares["Task success"] == "30.0"
@@ -198,11 +216,42 @@ def test_leaderboard_renders_in_headless_chromium(submissions, tmp_path):
     )
 
 
-def test_boards_are_split_by_dataset_and_split(submissions, tmp_path):
-    entries = [load_entry(s) for s in submissions]
-    ycb = entries[2].model_copy(
-        update={"metadata": entries[2].metadata.model_copy(update={"dataset": "YCB-VRB"})}
-    )
-    html = render_leaderboard([entries[0], entries[1], ycb], tmp_path / "site").read_text(encoding="utf-8")
-    assert re.findall(r"<h2>([^<]+)</h2>", html) == ["SHOP-VRB2 / test", "YCB-VRB / test"]
-    assert re.findall(r'<td class="rank">(\d+)</td>', html) == ["1", "2", "1"]
+def test_boards_are_split_by_dataset_split_kind_track_disturbance_and_profile(submissions, tmp_path):
+    entries = [_entry(s) for s in submissions]
+
+    def moved(entry, **fields):
+        return entry.model_copy(update={"metadata": entry.metadata.model_copy(update=fields)})
+
+    others = [moved(entries[2], dataset="YCB-VRB"), moved(entries[2], track="vision"), moved(entries[2], disturb=True),
+              moved(entries[2], weight_profile="heavy"), moved(entries[2], split_kind="challenge")]
+    html = render_leaderboard([entries[0], *others], tmp_path / "site").read_text(encoding="utf-8")
+    titles = re.findall(r"<h2>([^<]+)</h2>", html)
+    assert len(titles) == 6 and "SHOP-VRB2 / test (reproducible) / state track / weights default / protocol 2" in titles
+    assert {"SHOP-VRB2 / test (challenge) / state track / weights default / protocol 2",
+            "SHOP-VRB2 / test (reproducible) / vision track / weights default / protocol 2",
+            "SHOP-VRB2 / test (reproducible) / state track / disturbed / weights default / protocol 2",
+            "SHOP-VRB2 / test (reproducible) / state track / weights heavy / protocol 2",
+            "YCB-VRB / test (reproducible) / state track / weights default / protocol 2"} < set(titles)
+    assert re.findall(r'<td class="rank">(\d+)</td>', html) == ["1"] * 6
+
+
+def test_grants_partial_and_off_protocol_runs_are_shown_but_never_ranked(tmp_path, result):
+    rows = _results(result, 9, 10)
+    shown = {}
+    for name, fields in {"oracle": {"grants": ["program", "planner"]},
+                         "subset": {"partial": True, "filters": {"families": "stack"}},
+                         "budget": {"max_primitives": 80}, "seeded": {"seed": 3}}.items():
+        folder = _submission(tmp_path / name, name, rows, verify=False)
+        meta = submission_metadata(agent=name, episodes=len(rows), **fields)
+        (folder / "metadata.json").write_text(meta.model_dump_json(indent=2))
+        sign_submission(folder, ORGANISER, kind="evaluated")  # signed: verified, but still not rankable
+        shown[name] = _entry(folder)
+    fair = _entry(_submission(tmp_path / "fair", "fair", _results(result, 2, 10), verify=True))
+    assert all(e.verified and not e.ranked for e in shown.values()) and fair.ranked
+    assert "grants: program, planner" in shown["oracle"].labels
+    assert "partial: families stack" in shown["subset"].labels
+    assert "off protocol: max_primitives 80" in shown["budget"].labels
+    assert "off protocol: seed 3" in shown["seeded"].labels
+    html = render_leaderboard([fair, *shown.values()], tmp_path / "site").read_text(encoding="utf-8")
+    assert re.findall(r'<td class="rank">([^<]+)</td>', html) == ["1", "–", "–", "–", "–"]
+    assert "grants: program, planner" in html

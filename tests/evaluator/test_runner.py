@@ -11,6 +11,7 @@ import pytest
 
 from shopvrb2.evaluator.codes import ExitCode
 from shopvrb2.evaluator.disturb import Disturbance
+from shopvrb2.evaluator.grants import declared_grants
 from shopvrb2.evaluator.loading import load_agent_factory
 from shopvrb2.evaluator.remote import AgentProcess
 from shopvrb2.evaluator.runner import Budgets, InProcessAgent, run_episode
@@ -38,7 +39,9 @@ def episodes(small_dataset):
 @pytest.fixture(scope="module")
 def run(small_dataset):
     def run_one(sim, scene, link, **kw):
-        result, log = run_episode(sim, scene, link, track="state", seed=11, dataset_root=str(small_dataset), **kw)
+        agent = getattr(link, "agent", None)  # the evaluator opens what an agent class declares
+        kw.setdefault("grants", declared_grants(type(agent)) if agent is not None else ())
+        result, log = run_episode(sim, scene, link, track="state", seed=11, **kw)
         assert result.success == ExitCode(result.code).success
         return result, log
 

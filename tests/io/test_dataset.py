@@ -23,7 +23,11 @@ def test_datasets_load_dataset_finds_the_splits_and_decodes_images(small_dataset
     assert {k: len(v) for k, v in ds.items()} == {"train": 10, "val": 1, "test": 1}
     row = ds["test"][0]
     assert row["image"].size == (640, 480) and row["depth"].mode.startswith("I")
-    assert row["objects"][0]["weight_g"] > 0
+    assert ds["train"][0]["objects"][0]["weight_g"] > 0
+    # the public rows of the private test split withhold hidden properties and the task's ground truth
+    assert row["objects"][0]["weight_g"] is None and row["objects"][0]["stiffness"] is None
+    assert (row["family"], row["template_id"], row["program"], row["answer"], row["goal"], row["target"]) == (
+        "", "", [], [], "", [])
 
 
 def test_torch_dataset_yields_tensors(small_dataset):
