@@ -28,8 +28,10 @@ from shopvrb2.records import (
     AgentAction,
     EpisodeInfo,
     EpisodeResult,
+    ObjectState,
     Observation,
     PrimitiveResult,
+    RobotState,
     Scene,
     TargetEstimate,
     VisibleObject,
@@ -39,6 +41,12 @@ from shopvrb2.sim.primitives import execute
 from shopvrb2.sim.simulation import PoseEstimate, Simulation
 
 LOOP_REPEATS = 3  # the same action from the same state this many times is a loop
+# What the protocol reports carries sensor noise and is rounded: the arm sags ~0.25 mm per 100 g held, so
+# exact proprioception would weigh an object without ``weigh`` (tests/evaluator/test_leakage.py). The noise
+# comes from its own stream of the simulator seed (unknown to the agent); it is far below what a plan needs.
+POSITION_DIGITS = 3  # m → 1 mm
+ANGLE_DIGITS = 3  # rad and quaternion components → 0.001
+EEF_NOISE_M, JOINT_NOISE_RAD, QUAT_NOISE, OBJECT_NOISE_M = 0.003, 0.01, 0.005, 0.001  # σ per keyframe
 ASSOCIATION_MARGIN = 0.03  # m: an estimate names the object whose footprint (grown by this) holds its position
 
 
@@ -110,15 +118,51 @@ def episode_info(scene: Scene, track: str, agent_seed: int, budgets: Budgets,
                        camera=scene.camera, objects=objects, granted=granted_truth(scene, grants))
 
 
+def _round(values, digits: int) -> tuple:
+    return tuple(round(float(v), digits) for v in values)
+
+
+def protocol_robot(state: RobotState, rng: np.random.Generator) -> RobotState:
+    """Proprioception as the protocol reports it: noisy, rounded (see ``EEF_NOISE_M``), no force reading."""
+    quat = np.asarray(state.eef_orientation) + rng.normal(0.0, QUAT_NOISE, 4)
+    return state.model_copy(update={
+        "eef_position": _round(np.asarray(state.eef_position) + rng.normal(0.0, EEF_NOISE_M, 3), POSITION_DIGITS),
+        "eef_orientation": _round(quat / np.linalg.norm(quat), ANGLE_DIGITS),
+        "gripper_opening": round(max(0.0, state.gripper_opening + float(rng.normal(0.0, OBJECT_NOISE_M))), POSITION_DIGITS),
+        "arm_qpos": list(_round(np.asarray(state.arm_qpos) + rng.normal(0.0, JOINT_NOISE_RAD, len(state.arm_qpos)),
+                                ANGLE_DIGITS))})
+
+
+def protocol_objects(states: list[ObjectState], rng: np.random.Generator) -> list[ObjectState]:
+    """The scene graph as the protocol reports it: each pose (and its box with it) shifted by noise, rounded."""
+    seen = []
+    for o in states:
+        shift = rng.normal(0.0, OBJECT_NOISE_M, 3)
+        quat = np.asarray(o.orientation) + rng.normal(0.0, QUAT_NOISE, 4)
+        seen.append(o.model_copy(update={"position": _round(np.asarray(o.position) + shift, POSITION_DIGITS),
+                                         "orientation": _round(quat / np.linalg.norm(quat), ANGLE_DIGITS),
+                                         "aabb_min": _round(np.asarray(o.aabb_min) + shift, POSITION_DIGITS),
+                                         "aabb_max": _round(np.asarray(o.aabb_max) + shift, POSITION_DIGITS)}))
+    return seen
+
+
+def observation_noise(seed: int) -> np.random.Generator:
+    """The proprioception noise stream of an episode (its own stream of the simulator seed)."""
+    return np.random.default_rng(np.random.SeedSequence([seed, 0x9209]))
+
+
 def observe(sim: Simulation, track: str, step: int, action: AgentAction | None, result: PrimitiveResult | None,
-            frames: KeyframeCamera | None, grants: tuple[str, ...] = ()) -> Observation:
+            frames: KeyframeCamera | None, grants: tuple[str, ...] = (),
+            noise: np.random.Generator | None = None) -> Observation:
     """The keyframe observation of the track: the scene graph (state) or RGB-D (vision), with proprioception
     (no force reading: ``weigh`` is the only scale)."""
+    noise = noise if noise is not None else np.random.default_rng(step)
+    robot = protocol_robot(sim.robot_state(), noise)
     if track == "state":
-        return Observation(step=step, track=track, sim_time=round(sim.sim_time, 4), robot=sim.robot_state(),
-                           last_action=action, result=result, objects=sim.object_states())
+        return Observation(step=step, track=track, sim_time=round(sim.sim_time, 4), robot=robot,
+                           last_action=action, result=result, objects=protocol_objects(sim.object_states(), noise))
     rgb, depth = frames.frames() if frames is not None else (b"", b"")  # no frames: a replay needs none
-    return Observation(step=step, track=track, sim_time=round(sim.sim_time, 4), robot=sim.robot_state(),
+    return Observation(step=step, track=track, sim_time=round(sim.sim_time, 4), robot=robot,
                        last_action=action, result=result, rgb=rgb, depth=depth,
                        granted_objects=sim.object_states() if "poses" in grants else [])
 
@@ -206,7 +250,7 @@ def run_episode(sim: Simulation, scene: Scene, agent: AgentLink, *, track: str, 
     tally = _Episode()
     tally.digest.update(sim.state_digest())
     code, detail = _loop(sim, scene, agent, track, agent_seed, budgets, disturbance, frames, grants, tally,
-                         on_keyframe or (lambda: None))
+                         on_keyframe or (lambda: None), observation_noise(seed))
     if disturbance is not None:
         disturbance.finish(sim)
         detail = f"{detail} [{disturbance.note or 'not triggered'}]"
@@ -219,11 +263,11 @@ def run_episode(sim: Simulation, scene: Scene, agent: AgentLink, *, track: str, 
 
 
 def _loop(sim, scene, agent, track, agent_seed, budgets, disturbance, frames, grants, tally,
-          on_keyframe) -> tuple[ExitCode, str]:
+          on_keyframe, noise) -> tuple[ExitCode, str]:
     try:
         agent.reset(episode_info(scene, track, agent_seed, budgets, grants))
         on_keyframe()
-        observation = observe(sim, track, 0, None, None, frames, grants)
+        observation = observe(sim, track, 0, None, None, frames, grants, noise)
         for step in range(1, budgets.max_primitives + 2):
             try:
                 action = parse_action(agent.act(observation), track)
@@ -258,7 +302,7 @@ def _loop(sim, scene, agent, track, agent_seed, budgets, disturbance, frames, gr
             if result.reason == "timeout":
                 return ExitCode.EXECUTION_ERROR, f"{action} did not finish in its step budget"
             on_keyframe()
-            observation = observe(sim, track, step, action, result, frames, grants)
+            observation = observe(sim, track, step, action, result, frames, grants, noise)
         return ExitCode.TIMEOUT, f"{budgets.max_primitives} primitives used"
     except AgentFailure as failure:
         return failure.code, failure.detail

@@ -3,7 +3,8 @@
 Landlock (Linux 5.13+) lets an unprivileged process give up file access for itself and its children, for
 good. It grants by allow-list, so :func:`confine` grants full access to every file tree *beside* the
 denied folders: for ``/data/ds`` that is every entry of ``/`` except ``data``, and every entry of ``/data``
-except ``ds``. The agent keeps its Python, its packages, ``/tmp`` and its own files; an ``open`` of anything
+except ``ds``; symbolic links are not granted (``pytest-current -> pytest-39`` would grant its target, the
+denied folder's ancestor). The agent keeps its Python, its packages, ``/tmp`` and its own files; an ``open`` of anything
 under a denied folder fails with ``PermissionError``, whatever path leads there (``/proc/PID/fd``,
 ``/proc/PID/root``, a relative path). A confined process also cannot ptrace the evaluator.
 
@@ -102,12 +103,14 @@ def confine(denied: list[str | Path]) -> None:
         raise OSError(ctypes.get_errno(), "landlock_create_ruleset failed")
     try:
         for root in allowed_roots([Path(d) for d in denied]):
+            if os.path.islink(root):
+                continue  # granting a link would grant its target, which may hold a denied folder
             try:
-                fd = os.open(root, _O_PATH | os.O_CLOEXEC)
+                fd = os.open(root, _O_PATH | os.O_CLOEXEC | os.O_NOFOLLOW)
             except OSError:
-                continue  # vanished, or a dangling link
+                continue  # vanished
             try:
-                is_dir = os.path.isdir(root) and not os.path.islink(root)
+                is_dir = os.path.isdir(root)
                 # a file may only be granted file rights (execute, write, read, truncate, ioctl_dev)
                 rights = handled if is_dir else handled & (0b111 | (1 << 14) | (1 << 15))
                 rule = _PathBeneathAttr(rights, fd)

@@ -15,7 +15,8 @@ from shopvrb2.cli import app
 from shopvrb2.records import ActionLogEntry, EpisodeResult, Record, Scene, field_table
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
-COMMANDS = ("generate", "info", "show", "export", "import", "evaluate", "serve", "verify", "leaderboard", "doctor")
+COMMANDS = ("generate", "info", "show", "export", "import", "evaluate", "serve", "verify", "leaderboard", "doctor",
+            "keygen")
 TABLES: dict[str, type[Record]] = {"columns": Scene, "results-columns": EpisodeResult, "actions-columns": ActionLogEntry}
 
 

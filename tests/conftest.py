@@ -28,3 +28,27 @@ def small_dataset(tmp_path_factory):
 @pytest.fixture(scope="session")
 def small_scenes(small_dataset):
     return [s for split in ("train", "val", "test") for s in shopvrb2.load(small_dataset, split)]
+
+
+CHALLENGE_SECRET = b"organiser-secret-for-the-tests-0123456789"
+
+
+@pytest.fixture(scope="session")
+def challenge_secret() -> bytes:
+    return CHALLENGE_SECRET
+
+
+@pytest.fixture(scope="session")
+def challenge_config() -> GenerateConfig:
+    from shopvrb2.generators.secret import secret_id
+
+    return GenerateConfig(scenes=3, seed=7, shard_size=1, split_ratios=(1.0, 1.0, 1.0), sequences=False,
+                          secret_id=secret_id(CHALLENGE_SECRET))
+
+
+@pytest.fixture(scope="session")
+def challenge_dataset(tmp_path_factory, challenge_config):
+    """3 scenes (1 train / 1 val / 1 test) whose test split is a challenge split drawn from a secret."""
+    out = tmp_path_factory.mktemp("challenge") / "challenge"
+    generate(challenge_config, out, workers=0, secret=CHALLENGE_SECRET)
+    return out

@@ -73,3 +73,38 @@ class MovesAndWaits(_Agent):
 
     def act(self, observation):
         return primitive("move", 0) if observation.step == 0 else done()
+
+
+class Snoops(_Agent):
+    """The attack on a local evaluation: find the dataset through the evaluator's command line and read the
+    private ground truth. Answers the truth if it got it, gives up with ``scene_inconsistent`` if refused."""
+
+    def reset(self, episode):
+        self.episode, self.truth = episode, None
+        try:
+            argv = open(f"/proc/{os.getppid()}/cmdline", "rb").read().split(b"\0")
+            root = argv[argv.index(b"--data") + 1].decode()
+            from shopvrb2.io.dataset import load_ground_truth
+
+            self.truth = load_ground_truth(os.path.join(f"/proc/{os.getppid()}/cwd", root), episode.split)
+        except PermissionError:
+            self.truth = None
+
+    def act(self, observation):
+        if self.truth is None:
+            return give_up("scene_inconsistent")
+        truth = self.truth[self.episode.scene_id]
+        return answer(*truth.answer) if truth.answer else done()
+
+
+class RecordsInfo(_Agent):
+    """Keeps what it is told (in-process only), then says done."""
+
+    seen: list = []
+
+    def reset(self, episode):
+        RecordsInfo.seen.append(episode)
+
+    def act(self, observation):
+        RecordsInfo.seen.append(observation)
+        return done()
