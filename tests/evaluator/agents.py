@@ -81,9 +81,11 @@ class Snoops(_Agent):
 
     def reset(self, episode):
         self.episode, self.truth = episode, None
+        argv = open(f"/proc/{os.getppid()}/cmdline", "rb").read().split(b"\0")
+        root = argv[argv.index(b"--data") + 1].decode()
+        own = open("/proc/self/cmdline", "rb").read() + open("/proc/self/environ", "rb").read()
+        self.told_the_path = root.encode() in own  # its own command line must not name it
         try:
-            argv = open(f"/proc/{os.getppid()}/cmdline", "rb").read().split(b"\0")
-            root = argv[argv.index(b"--data") + 1].decode()
             from shopvrb2.io.dataset import load_ground_truth
 
             self.truth = load_ground_truth(os.path.join(f"/proc/{os.getppid()}/cwd", root), episode.split)
@@ -91,6 +93,8 @@ class Snoops(_Agent):
             self.truth = None
 
     def act(self, observation):
+        if self.told_the_path:
+            return give_up("output_error")
         if self.truth is None:
             return give_up("scene_inconsistent")
         truth = self.truth[self.episode.scene_id]

@@ -136,8 +136,9 @@ def test_a_sandboxed_agent_cannot_read_the_dataset_through_the_evaluators_comman
         outcomes[flag] = (meta["sandbox"], pq.read_table(out / "results.parquet").column("code").to_pylist())
     assert outcomes["--sandbox"] == ("landlock", ["scene_inconsistent"]), "the read of private/ was refused"
     sandbox, codes = outcomes["--no-sandbox"]
-    assert sandbox == "none (--no-sandbox)" and codes[0] in ("correct_answer", "task_success", "task_failure"), \
-        "unconfined, the same agent reads the truth: the attack is real"
+    # unconfined, the same agent reads the truth (the attack is real); its own command line and environment
+    # never named the dataset (that would end it as output_error)
+    assert sandbox == "none (--no-sandbox)" and codes[0] in ("correct_answer", "task_success", "task_failure")
 
 
 def test_the_sandbox_refuses_every_route_into_a_denied_folder(tmp_path):
@@ -290,6 +291,14 @@ def test_changed_budgets_are_off_protocol(full_run, small_dataset, tmp_path, key
     assert "max_primitives 80 is not the protocol's 60" in report.off_protocol
     entry = load_entry(folder, public_key=load_public_key(keys[1]))
     assert not entry.ranked and "off protocol: max_primitives 80" in entry.labels
+
+
+def test_a_replay_on_another_mujoco_version_says_so(full_run, small_dataset, tmp_path):
+    folder = _copy(full_run, tmp_path, "mujoco")
+    _rewrite_metadata(folder, mujoco_version="3.1.0")
+    report = verify(folder, small_dataset, workers=0)
+    assert report.notes and report.notes[0].startswith("evaluated on MuJoCo 3.1.0, replayed on MuJoCo 3.3.7")
+    assert json.loads((folder / "verification.json").read_text())["notes"] == report.notes
 
 
 def test_a_changed_oracle_cost_is_rejected(full_run, small_dataset, tmp_path):
