@@ -16,8 +16,10 @@ import hashlib
 import hmac
 import json
 import math
+import multiprocessing
 import time
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
@@ -26,12 +28,12 @@ import numpy as np
 import pyarrow.compute as pc
 
 from shopvrb2 import __version__
-from shopvrb2.errors import DatasetFileError, InvalidInputError, OutputDirError
+from shopvrb2.errors import DatasetFileError, InvalidInputError, OutputDirError, ShopVRB2Error
 from shopvrb2.evaluator.disturb import disturbance_for
 from shopvrb2.evaluator.grants import declared_grants, parse_grants
 from shopvrb2.evaluator.loading import load_agent_factory, resolve_spec
 from shopvrb2.evaluator.runner import Budgets, InProcessAgent, run_episode
-from shopvrb2.evaluator.sandbox import sandbox_unavailable
+from shopvrb2.evaluator.sandbox import confine, sandbox_unavailable
 from shopvrb2.evaluator.signing import PROTOCOL_VERSION, load_private_key, sign_submission
 from shopvrb2.generators.demonstrations import KeyframeCamera
 from shopvrb2.io.dataset import load_episodes
@@ -184,15 +186,35 @@ def _validate(config: EvaluationConfig, kind: str) -> None:
     if kind == "challenge" and config.isolation == "inline":
         raise InvalidInputError(f"--inline is refused on the challenge split {config.split!r}: an agent in the "
                                 "evaluator's process could read the organiser's data; serve it ('shopvrb2 serve')")
-    if not config.agent.startswith(REMOTE_PREFIXES):
-        load_agent_factory(config.agent)  # a bad agent fails here, in one line, before any work
     parse_grants(config.grants)
 
 
-def run_grants(config: EvaluationConfig) -> tuple[str, ...]:
-    """The grants a run opens: ``--grant`` plus what the agent class declares (a served agent declares none)."""
-    declared = () if config.agent.startswith(REMOTE_PREFIXES) else declared_grants(load_agent_factory(config.agent))
+def run_grants(config: EvaluationConfig, deny: tuple[str, ...] = ()) -> tuple[str, ...]:
+    """The grants a run opens: ``--grant`` plus what the agent class declares (a served agent declares none).
+
+    Loading the agent is also where a bad agent fails, in one line, before any work. With ``deny`` it is
+    loaded in a confined child process, as the agent will run: its module-level code never runs unconfined
+    beside the dataset.
+    """
+    if config.agent.startswith(REMOTE_PREFIXES):
+        declared: tuple[str, ...] = ()
+    elif deny:
+        with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+            ok, value = pool.submit(_probe_agent, config.agent, deny).result()
+        if not ok:
+            raise InvalidInputError(value)
+        declared = value
+    else:
+        declared = declared_grants(load_agent_factory(config.agent))
     return parse_grants([*parse_grants(config.grants), *declared])
+
+
+def _probe_agent(spec: str, deny: tuple[str, ...]) -> tuple[bool, tuple[str, ...] | str]:
+    confine(list(deny))
+    try:
+        return True, declared_grants(load_agent_factory(spec))
+    except ShopVRB2Error as exc:
+        return False, str(exc)
 
 
 def sandbox_label(config: EvaluationConfig) -> str:
@@ -207,7 +229,7 @@ def sandbox_label(config: EvaluationConfig) -> str:
     return f"none ({reason})" if reason else "landlock"
 
 
-def _metadata(config: EvaluationConfig, episodes: int) -> SubmissionMetadata:
+def _metadata(config: EvaluationConfig, episodes: int, grants: tuple[str, ...], sandbox: str) -> SubmissionMetadata:
     import mujoco
 
     root = Path(config.root)
@@ -217,9 +239,9 @@ def _metadata(config: EvaluationConfig, episodes: int) -> SubmissionMetadata:
         shopvrb2_version=__version__, dataset=manifest.dataset, dataset_fingerprint=sha256_file(root / "manifest.json"),
         split=config.split, seed=config.seed, disturb=config.disturb, max_primitives=config.max_primitives,
         episodes=episodes, name=config.name or config.agent, split_kind=manifest.split_kind(config.split),
-        grants=list(run_grants(config)), partial=bool(run_filters(config)), filters=run_filters(config),
+        grants=list(grants), partial=bool(run_filters(config)), filters=run_filters(config),
         weight_profile=manifest.settings.get("weight_profile", "default"), protocol_version=PROTOCOL_VERSION,
-        mujoco_version=mujoco.__version__, sandbox=sandbox_label(config))
+        mujoco_version=mujoco.__version__, sandbox=sandbox)
 
 
 def _claim_output(out: Path, metadata: SubmissionMetadata) -> None:
@@ -263,18 +285,20 @@ def evaluate(config: EvaluationConfig, out: Path, *, workers: int = 1, executor:
     t0 = time.perf_counter()
     root = Path(config.root)
     _validate(config, read_manifest(root).split_kind(config.split))
+    sandbox = sandbox_label(config)
+    deny = (str(root.resolve()), str(Path(out).resolve())) if sandbox == "landlock" else ()
+    grants = run_grants(config, deny)
     scenes = select_scenes(load_episodes(root, config.split, images=False), families=config.families,
                            indices=config.scenes, episodes=config.episodes)
     if not scenes:
         raise InvalidInputError(f"split {config.split!r} of {root} has no episodes")
     if any(not s.instruction for s in scenes):
         raise InvalidInputError(f"{root} has scenes without tasks (generated without instructions); nothing to evaluate")
-    metadata = _metadata(config, len(scenes))
+    metadata = _metadata(config, len(scenes), grants, sandbox)
     _claim_output(out, metadata)
     config = replace(config, root=str(root.resolve()), agent=resolve_spec(config.agent), grants=tuple(metadata.grants))
     costs = oracle_costs(root, config.split)
     key = noise_key(root, config.split)
-    deny = (str(root.resolve()), str(Path(out).resolve())) if metadata.sandbox == "landlock" else ()
     done = _finished(out)
     todo = [x for x in scenes if x.scene_id not in done]
     if on_start:

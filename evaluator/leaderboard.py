@@ -60,6 +60,8 @@ def _labels(meta: SubmissionMetadata, reason: str, statement: dict | None, offic
     labels += [f"off protocol: {k} {getattr(meta, k)}" for k, v in PROTOCOL.items() if getattr(meta, k) != v]
     if meta.protocol_version != PROTOCOL_VERSION:
         labels.append(f"off protocol: protocol version {meta.protocol_version or 'none'}")
+    if (statement or {}).get("kind") == "replayed":
+        labels.append("replayed: the participant's own run, checked by replay")
     replay = (statement or {}).get("verification", {})
     if replay.get("mujoco_version") and meta.mujoco_version and replay["mujoco_version"] != meta.mujoco_version:
         labels.append(f"replayed on MuJoCo {replay['mujoco_version']} (evaluated on {meta.mujoco_version})")

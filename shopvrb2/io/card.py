@@ -10,8 +10,9 @@ from shopvrb2.records import Scene, field_table
 def render_card(manifest: Manifest) -> str:
     """Markdown dataset card with the YAML header, the counts and the column table."""
     splits = [s for s, n in manifest.counts.items() if n > 0]
-    yaml_files = "\n".join(f"  - split: {s}\n    path: {SPLIT_GLOB.format(split=s)}" for s in splits)
-    counts = "\n".join(f"| {s} | {manifest.counts[s]} |" for s in splits)
+    published = [s for s in splits if manifest.split_kind(s) != "challenge"]  # a challenge split has no rows
+    yaml_files = "\n".join(f"  - split: {s}\n    path: {SPLIT_GLOB.format(split=s)}" for s in published)
+    counts = "\n".join(f"| {s} | {manifest.counts[s]} | {manifest.split_kind(s)} |" for s in splits)
     columns = "\n".join(f"| `{path}` | {kind} | {doc} |" for path, kind, doc in field_table(Scene))
     return f"""---
 configs:
@@ -42,12 +43,14 @@ scenes = shopvrb2.load("<this folder>", split="train")      # typed records
 ```
 
 Every scene carries one instruction with its CLEVR-IEP program (every node's ground-truth output), the
-answer (weight queries, grams) or the goal and its target objects. For the splits listed under
-`private` in the manifest (by default `test`) those four are withheld from `data/` and kept in `private/`,
-so the folder can be published without `private/` and still be scored by whoever holds it.
+answer (weight queries, grams) or the goal and its target objects. A private split (by default `test`)
+is `reproducible` (regenerable from the seed; its rows in `data/` withhold the weights, stiffnesses,
+family, template, program, answer, goal and target, kept in `private/`) or `challenge` (drawn from the
+organiser's secret; no rows are published at all), so the folder can be published without `private/` and
+still be scored by whoever holds it.
 
-| split | scenes |
-|---|---|
+| split | scenes | kind |
+|---|---|---|
 {counts}
 
 ## Columns

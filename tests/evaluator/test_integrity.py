@@ -141,6 +141,24 @@ def test_a_sandboxed_agent_cannot_read_the_dataset_through_the_evaluators_comman
     assert sandbox == "none (--no-sandbox)" and codes[0] in ("correct_answer", "task_success", "task_failure")
 
 
+def test_an_agent_module_is_never_imported_unconfined_beside_the_dataset(small_dataset, tmp_path):
+    reason = sandbox_unavailable()
+    if reason:
+        pytest.skip(f"Landlock is not available here: {reason}")
+    agent = tmp_path / "reads_at_import.py"
+    agent.write_text(
+        "import os\n"
+        "argv = open(f'/proc/{os.getppid()}/cmdline', 'rb').read().split(b'\\0')\n"
+        "TRUTH = open(os.path.join(argv[argv.index(b'--data') + 1].decode(), 'manifest.json')).read()\n"
+        "class Agent:\n"
+        "    def reset(self, episode): pass\n"
+        "    def act(self, observation): return {'done': True}\n")
+    run = _cli("evaluate", agent, "--data", small_dataset, "--split", "val", "--out", tmp_path / "out", "-w", "0")
+    assert run.returncode == 2 and "PermissionError" in run.stderr and run.stderr.count("\n") == 1
+    assert _cli("evaluate", agent, "--data", small_dataset, "--split", "val", "--out", tmp_path / "free", "-w", "0",
+                "--no-sandbox").returncode == 0, "unconfined, the import reads the dataset"
+
+
 def test_the_sandbox_refuses_every_route_into_a_denied_folder(tmp_path):
     reason = sandbox_unavailable()
     if reason:

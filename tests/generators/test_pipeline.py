@@ -75,19 +75,22 @@ def test_each_split_has_an_equal_share_of_the_families(small_scenes):
 
     train = [s for s in small_scenes if s.split == "train"]
     assert sorted(s.family for s in train) == sorted(t.family for t in builtin_templates())
-    assert all(s.instruction and s.template_id.startswith(s.family + "#") for s in small_scenes)
+    public = [s for s in small_scenes if not s.ground_truth_withheld]
+    assert all(s.instruction and s.template_id.startswith(s.family + "#") for s in public)
+    assert all(s.instruction and not s.family and not s.template_id for s in small_scenes if s.ground_truth_withheld)
 
 
 def test_the_test_split_withholds_its_ground_truth_in_a_private_file(small_dataset, small_scenes):
-    from shopvrb2.io.dataset import load_ground_truth
+    from shopvrb2.io.dataset import load_ground_truth, with_ground_truth
     from shopvrb2.programs import execute, graph_from_scene
 
     test = [s for s in small_scenes if s.split == "test"]
-    assert test and all(s.ground_truth_withheld and not s.program and not s.target for s in test)
+    assert test and all(s.ground_truth_withheld and not s.program and not s.target and not s.family for s in test)
+    assert all(o.weight_g is None and o.stiffness is None for s in test for o in s.objects)
     truth = load_ground_truth(small_dataset, "test")
     for scene in test:
         gt = truth[scene.scene_id]
-        replay = execute(gt.program, graph_from_scene(scene))
+        replay = execute(gt.program, graph_from_scene(with_ground_truth(scene, gt)))
         assert replay.nodes == gt.program and (replay.goal, replay.target, replay.answer) == (gt.goal, gt.target, gt.answer)
     train = [s for s in small_scenes if s.split == "train"]
     assert all(s.program and not s.ground_truth_withheld for s in train)

@@ -54,9 +54,11 @@ def test_both_table_halves_are_populated(small_scenes):
         assert min(ys) < 0 < max(ys), scene.scene_id
 
 
-def test_weights_follow_the_nominal_rule_with_a_minimum_gap(small_scenes):
+def test_weights_follow_the_nominal_rule_with_a_minimum_gap(small_dataset):
+    from shopvrb2.io.dataset import load_episodes
+
     shop = get_object_set("shop-vrb2")
-    for scene in small_scenes:
+    for scene in [s for split in ("train", "val", "test") for s in load_episodes(small_dataset, split, images=False)]:
         weights = [o.weight_g for o in scene.objects]
         for o in scene.objects:
             nominal = shop.by_key[o.model].weight_g * o.scale_factor
