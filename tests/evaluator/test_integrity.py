@@ -148,7 +148,7 @@ def test_an_agent_module_is_never_imported_unconfined_beside_the_dataset(small_d
     agent = tmp_path / "reads_at_import.py"
     agent.write_text(
         "import os\n"
-        "argv = open(f'/proc/{os.getppid()}/cmdline', 'rb').read().split(b'\\0')\n"
+        "argv = [a for pid in ('self', os.getppid()) for a in open(f'/proc/{pid}/cmdline', 'rb').read().split(b'\\0')]\n"
         "TRUTH = open(os.path.join(argv[argv.index(b'--data') + 1].decode(), 'manifest.json')).read()\n"
         "class Agent:\n"
         "    def reset(self, episode): pass\n"
