@@ -11,7 +11,9 @@ random agent (short episodes, so the fixed costs show) runs with one worker in e
 - ``hosted``: the agent served by ``shopvrb2 serve`` in another process, evaluated over ``tcp://127.0.0.1``.
 
 The variants alternate ``--repeats`` times; the medians and their ratios to ``local`` are written to
-``bench/results/integrity.json``.
+``bench/results/integrity.json``. On a shared, loaded machine the end-to-end ratios carry the load's noise,
+so the fixed costs are also timed on their own (``components``, medians of 20): confining a fresh process
+(``confine``, in a spawned child) and signing / checking a finished results folder.
 """
 
 from __future__ import annotations
@@ -53,6 +55,42 @@ def _timed(config: EvaluationConfig, scratch: Path) -> float:
     return seconds
 
 
+def _confine_seconds(denied: str) -> float:
+    from shopvrb2.evaluator.sandbox import confine
+
+    t0 = time.perf_counter()
+    confine([denied])
+    return time.perf_counter() - t0
+
+
+def components(root: Path, scratch: Path, key: Path, repeats: int = 20) -> dict:
+    """Median seconds of the fixed costs: Landlock confinement of a new process, signing and checking."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from shopvrb2.evaluator.signing import check_signature, load_private_key, load_public_key, sign_submission
+
+    out = scratch / "signed-folder"
+    evaluate(EvaluationConfig(agent="random", root=str(root), split="test", sandbox=False), out, workers=1)
+    private, public = load_private_key(key), load_public_key(key.with_suffix(".pub"))
+    sign, check = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        sign_submission(out, private, kind="evaluated")
+        sign.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        assert check_signature(out, public).ok
+        check.append(time.perf_counter() - t0)
+    confine = []
+    if not sandbox_unavailable():
+        for _ in range(repeats):  # one fresh process each: confinement is once per agent process
+            with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+                confine.append(pool.submit(_confine_seconds, str(root)).result())
+    return {"sign_s": statistics.median(sign), "check_signature_s": statistics.median(check),
+            "confine_s": statistics.median(confine) if confine else None,
+            "results_bytes": (out / "results.parquet").stat().st_size + (out / "actions.parquet").stat().st_size}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=100)
@@ -76,6 +114,8 @@ def main() -> None:
             for name, config in variants.items():
                 times[name].append(_timed(config, scratch))
                 print(f"{name}: {times[name][-1]:.2f} s", flush=True)
+        parts = components(root, scratch, key)
+        print(parts, flush=True)
     finally:
         link = RemoteAgent(f"tcp://127.0.0.1:{port}", 5.0)
         link.stop()
@@ -90,6 +130,10 @@ def main() -> None:
         "seconds": times, "median_seconds": medians,
         "ratio_to_local": {name: round(m / medians["local"], 3) for name, m in medians.items()},
         "seconds_per_episode": {name: round(m / args.episodes, 4) for name, m in medians.items()},
+        "components": parts,
+        "component_share_of_local_run": {
+            "sign_and_check": round((parts["sign_s"] + parts["check_signature_s"]) / medians["local"], 5),
+            "confine": round(parts["confine_s"] / medians["local"], 5) if parts["confine_s"] else None},
     }
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / "integrity.json").write_text(json.dumps(report, indent=2) + "\n")

@@ -28,12 +28,12 @@ import numpy as np
 import pyarrow.compute as pc
 
 from shopvrb2 import __version__
-from shopvrb2.errors import DatasetFileError, InvalidInputError, OutputDirError, ShopVRB2Error
+from shopvrb2.errors import DatasetFileError, InvalidInputError, OutputDirError
 from shopvrb2.evaluator.disturb import disturbance_for
-from shopvrb2.evaluator.grants import declared_grants, parse_grants
+from shopvrb2.evaluator.grants import declared_grants, parse_grants, probe_declared_grants
 from shopvrb2.evaluator.loading import load_agent_factory, resolve_spec
 from shopvrb2.evaluator.runner import Budgets, InProcessAgent, run_episode
-from shopvrb2.evaluator.sandbox import confine, sandbox_unavailable
+from shopvrb2.evaluator.sandbox import sandbox_unavailable
 from shopvrb2.evaluator.signing import PROTOCOL_VERSION, load_private_key, sign_submission
 from shopvrb2.generators.demonstrations import KeyframeCamera
 from shopvrb2.io.dataset import load_episodes
@@ -200,7 +200,7 @@ def run_grants(config: EvaluationConfig, deny: tuple[str, ...] = ()) -> tuple[st
         declared: tuple[str, ...] = ()
     elif deny:
         with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
-            ok, value = pool.submit(_probe_agent, config.agent, deny).result()
+            ok, value = pool.submit(probe_declared_grants, config.agent, deny).result()
         if not ok:
             raise InvalidInputError(value)
         declared = value
@@ -209,12 +209,6 @@ def run_grants(config: EvaluationConfig, deny: tuple[str, ...] = ()) -> tuple[st
     return parse_grants([*parse_grants(config.grants), *declared])
 
 
-def _probe_agent(spec: str, deny: tuple[str, ...]) -> tuple[bool, tuple[str, ...] | str]:
-    confine(list(deny))
-    try:
-        return True, declared_grants(load_agent_factory(spec))
-    except ShopVRB2Error as exc:
-        return False, str(exc)
 
 
 def sandbox_label(config: EvaluationConfig) -> str:

@@ -15,7 +15,7 @@ metadata, and only grant-free runs are ranked.
 
 from __future__ import annotations
 
-from shopvrb2.errors import InvalidInputError
+from shopvrb2.errors import InvalidInputError, ShopVRB2Error
 from shopvrb2.records import GrantedObject, GrantedTruth, HiddenProperties, Scene
 
 GRANTS = ("program", "poses", "attributes", "hidden", "planner")
@@ -56,3 +56,17 @@ def granted_truth(scene: Scene, grants: tuple[str, ...]) -> GrantedTruth | None:
         fields["hidden"] = [HiddenProperties(index=o.index, weight_g=o.weight_g, stiffness=o.stiffness)
                             for o in scene.objects]
     return GrantedTruth(**fields)
+
+
+def probe_declared_grants(spec: str, deny: tuple[str, ...]) -> tuple[bool, tuple[str, ...] | str]:
+    """In a fresh process: confine it (Landlock, ``deny``), load the agent ``spec`` and return (True, its
+    declared grants), or (False, the load error in one line). Kept in this light module so the probe
+    process imports little besides the agent."""
+    from shopvrb2.evaluator.loading import load_agent_factory
+    from shopvrb2.evaluator.sandbox import confine
+
+    confine(list(deny))
+    try:
+        return True, declared_grants(load_agent_factory(spec))
+    except ShopVRB2Error as exc:
+        return False, str(exc)
