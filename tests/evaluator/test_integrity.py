@@ -209,6 +209,11 @@ def test_a_challenge_split_publishes_no_rows_and_needs_the_secret(challenge_data
     with pytest.raises(DatasetFileError, match="challenge split: it publishes no rows"):
         shopvrb2.load(challenge_dataset, "test")
     assert "secret" not in json.dumps(manifest.model_dump()).replace("secret_id", "")
+    from shopvrb2.io.stats import dataset_stats
+
+    stats = dataset_stats(challenge_dataset)  # 'shopvrb2 info' reads the published splits only
+    assert stats["split_kinds"]["test"] == "challenge" and stats["splits"]["test"] == 1
+    assert "split: test" not in (challenge_dataset / "README.md").read_text(), "no data_files for a challenge split"
     # the organiser's folder evaluates; an inline agent on it is refused
     with pytest.raises(InvalidInputError, match="--inline is refused on the challenge split"):
         evaluate(EvaluationConfig(agent="random", root=str(challenge_dataset), split="test", isolation="inline"),
