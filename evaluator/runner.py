@@ -20,6 +20,7 @@ import numpy as np
 
 from shopvrb2.evaluator.codes import GIVE_UP_CODES, ExitCode
 from shopvrb2.evaluator.disturb import Disturbance
+from shopvrb2.evaluator.grants import granted_truth
 from shopvrb2.evaluator.protocol import MalformedAction, parse_action
 from shopvrb2.generators.demonstrations import KeyframeCamera
 from shopvrb2.records import (
@@ -28,8 +29,10 @@ from shopvrb2.records import (
     AgentAction,
     EpisodeInfo,
     EpisodeResult,
+    ObjectState,
     Observation,
     PrimitiveResult,
+    RobotState,
     Scene,
     TargetEstimate,
     VisibleObject,
@@ -39,6 +42,12 @@ from shopvrb2.sim.primitives import execute
 from shopvrb2.sim.simulation import PoseEstimate, Simulation
 
 LOOP_REPEATS = 3  # the same action from the same state this many times is a loop
+# What the protocol reports carries sensor noise and is rounded: the arm sags ~0.25 mm per 100 g held, so
+# exact proprioception would weigh an object without ``weigh`` (tests/evaluator/test_leakage.py). The noise
+# comes from its own stream of the simulator seed (unknown to the agent); it is far below what a plan needs.
+POSITION_DIGITS = 3  # m → 1 mm
+ANGLE_DIGITS = 3  # rad and quaternion components → 0.001
+EEF_NOISE_M, JOINT_NOISE_RAD, QUAT_NOISE, OBJECT_NOISE_M = 0.003, 0.01, 0.005, 0.001  # σ per keyframe
 ASSOCIATION_MARGIN = 0.03  # m: an estimate names the object whose footprint (grown by this) holds its position
 
 
@@ -107,24 +116,64 @@ class _Episode:
     digest: Any = field(default_factory=hashlib.sha256)
 
 
-def episode_info(scene: Scene, track: str, seed: int, budgets: Budgets, dataset_root: str) -> EpisodeInfo:
-    """What the agent is told at the start: never the program, answer, goal or hidden properties."""
+def episode_info(scene: Scene, track: str, agent_seed: int, budgets: Budgets,
+                 grants: tuple[str, ...] = ()) -> EpisodeInfo:
+    """What the agent is told at the start: never the program, answer, goal or hidden properties (unless a
+    grant opens them), never a path or the simulator's seed."""
     objects = [VisibleObject(index=o.index, name=o.name, shape=o.shape, size=o.size, material=o.material, colour=o.colour)
                for o in scene.objects] if track == "state" else []
-    return EpisodeInfo(scene_id=scene.scene_id, dataset=scene.dataset, split=scene.split, index=scene.index, seed=seed,
-                       instruction=scene.instruction, track=track, max_primitives=budgets.max_primitives,
-                       camera=scene.camera, objects=objects, dataset_root=dataset_root)
+    return EpisodeInfo(scene_id=scene.scene_id, dataset=scene.dataset, split=scene.split, index=scene.index,
+                       seed=agent_seed, instruction=scene.instruction, track=track, max_primitives=budgets.max_primitives,
+                       camera=scene.camera, objects=objects, granted=granted_truth(scene, grants))
+
+
+def _round(values, digits: int) -> tuple:
+    return tuple(round(float(v), digits) for v in values)
+
+
+def protocol_robot(state: RobotState, rng: np.random.Generator) -> RobotState:
+    """Proprioception as the protocol reports it: noisy, rounded (see ``EEF_NOISE_M``), no force reading."""
+    quat = np.asarray(state.eef_orientation) + rng.normal(0.0, QUAT_NOISE, 4)
+    return state.model_copy(update={
+        "eef_position": _round(np.asarray(state.eef_position) + rng.normal(0.0, EEF_NOISE_M, 3), POSITION_DIGITS),
+        "eef_orientation": _round(quat / np.linalg.norm(quat), ANGLE_DIGITS),
+        "gripper_opening": round(max(0.0, state.gripper_opening + float(rng.normal(0.0, OBJECT_NOISE_M))), POSITION_DIGITS),
+        "arm_qpos": list(_round(np.asarray(state.arm_qpos) + rng.normal(0.0, JOINT_NOISE_RAD, len(state.arm_qpos)),
+                                ANGLE_DIGITS))})
+
+
+def protocol_objects(states: list[ObjectState], rng: np.random.Generator) -> list[ObjectState]:
+    """The scene graph as the protocol reports it: each pose (and its box with it) shifted by noise, rounded."""
+    seen = []
+    for o in states:
+        shift = rng.normal(0.0, OBJECT_NOISE_M, 3)
+        quat = np.asarray(o.orientation) + rng.normal(0.0, QUAT_NOISE, 4)
+        seen.append(o.model_copy(update={"position": _round(np.asarray(o.position) + shift, POSITION_DIGITS),
+                                         "orientation": _round(quat / np.linalg.norm(quat), ANGLE_DIGITS),
+                                         "aabb_min": _round(np.asarray(o.aabb_min) + shift, POSITION_DIGITS),
+                                         "aabb_max": _round(np.asarray(o.aabb_max) + shift, POSITION_DIGITS)}))
+    return seen
+
+
+def observation_noise(seed: int) -> np.random.Generator:
+    """The proprioception noise stream of an episode (its own stream of the simulator seed)."""
+    return np.random.default_rng(np.random.SeedSequence([seed, 0x9209]))
 
 
 def observe(sim: Simulation, track: str, step: int, action: AgentAction | None, result: PrimitiveResult | None,
-            frames: KeyframeCamera | None) -> Observation:
-    """The keyframe observation of the track: the scene graph (state) or RGB-D (vision), with proprioception."""
+            frames: KeyframeCamera | None, grants: tuple[str, ...] = (),
+            noise: np.random.Generator | None = None) -> Observation:
+    """The keyframe observation of the track: the scene graph (state) or RGB-D (vision), with proprioception
+    (no force reading: ``weigh`` is the only scale)."""
+    noise = noise if noise is not None else np.random.default_rng(step)
+    robot = protocol_robot(sim.robot_state(), noise)
     if track == "state":
-        return Observation(step=step, track=track, sim_time=round(sim.sim_time, 4), robot=sim.robot_state(),
-                           last_action=action, result=result, objects=sim.object_states())
+        return Observation(step=step, track=track, sim_time=round(sim.sim_time, 4), robot=robot,
+                           last_action=action, result=result, objects=protocol_objects(sim.object_states(), noise))
     rgb, depth = frames.frames() if frames is not None else (b"", b"")  # no frames: a replay needs none
-    return Observation(step=step, track=track, sim_time=round(sim.sim_time, 4), robot=sim.robot_state(),
-                       last_action=action, result=result, rgb=rgb, depth=depth)
+    return Observation(step=step, track=track, sim_time=round(sim.sim_time, 4), robot=robot,
+                       last_action=action, result=result, rgb=rgb, depth=depth,
+                       granted_objects=sim.object_states() if "poses" in grants else [])
 
 
 def estimate_to_pose(estimate: TargetEstimate) -> PoseEstimate:
@@ -206,26 +255,28 @@ def _finish(scene: Scene, action: AgentAction, sim: Simulation) -> tuple[ExitCod
         if not query:
             return ExitCode.TASK_FAILURE, "answered an action task"
         ok = answer_correct(action.values, scene.answer)
-        return (ExitCode.CORRECT_ANSWER if ok else ExitCode.INCORRECT_ANSWER), f"answer {action.values}, truth {scene.answer}"
+        return (ExitCode.CORRECT_ANSWER if ok else ExitCode.INCORRECT_ANSWER), "answered"  # no truth in results
     if query:
         return ExitCode.INCORRECT_ANSWER, "said done on a query without answering"
     ok = goal_achieved(sim, scene.goal, list(scene.target))
-    return (ExitCode.TASK_SUCCESS if ok else ExitCode.TASK_FAILURE), f"goal {scene.goal} {list(scene.target)}"
+    return (ExitCode.TASK_SUCCESS if ok else ExitCode.TASK_FAILURE), "said done"
 
 
 def run_episode(sim: Simulation, scene: Scene, agent: AgentLink, *, track: str, seed: int, budgets: Budgets = Budgets(),
                 disturbance: Disturbance | None = None, frames: KeyframeCamera | None = None,
-                dataset_root: str = "", on_keyframe: Callable[[], None] | None = None,
+                agent_seed: int = 0, grants: tuple[str, ...] = (), on_keyframe: Callable[[], None] | None = None,
                 ) -> tuple[EpisodeResult, list[ActionLogEntry]]:
     """Run ``agent`` on ``scene`` (with its ground truth) from the scene's initial state; return the result
-    and the agent's action log. ``on_keyframe`` is called at every keyframe (to record a rollout)."""
+    and the agent's action log. ``seed`` seeds the simulator (sensor noise), ``agent_seed`` is what the agent
+    is told; ``grants`` are the ground-truth grants open to it. ``on_keyframe`` is called at every keyframe
+    (to record a rollout)."""
     sim.reset(scene, seed)
     if disturbance is not None:
         disturbance.start(sim)
     tally = _Episode()
     tally.digest.update(sim.state_digest())
-    code, detail = _loop(sim, scene, agent, track, seed, budgets, disturbance, frames, dataset_root, tally,
-                         on_keyframe or (lambda: None))
+    code, detail = _loop(sim, scene, agent, track, agent_seed, budgets, disturbance, frames, grants, tally,
+                         on_keyframe or (lambda: None), observation_noise(seed))
     if disturbance is not None:
         disturbance.finish(sim)
         detail = f"{detail} [{disturbance.note or 'not triggered'}]"
@@ -237,12 +288,12 @@ def run_episode(sim: Simulation, scene: Scene, agent: AgentLink, *, track: str, 
     return result, tally.log
 
 
-def _loop(sim, scene, agent, track, seed, budgets, disturbance, frames, dataset_root, tally,
-          on_keyframe) -> tuple[ExitCode, str]:
+def _loop(sim, scene, agent, track, agent_seed, budgets, disturbance, frames, grants, tally,
+          on_keyframe, noise) -> tuple[ExitCode, str]:
     try:
-        agent.reset(episode_info(scene, track, seed, budgets, dataset_root))
+        agent.reset(episode_info(scene, track, agent_seed, budgets, grants))
         on_keyframe()
-        observation = observe(sim, track, 0, None, None, frames)
+        observation = observe(sim, track, 0, None, None, frames, grants, noise)
         for step in range(1, budgets.max_primitives + 2):
             try:
                 action = parse_action(agent.act(observation), track)
@@ -279,7 +330,7 @@ def _loop(sim, scene, agent, track, seed, budgets, disturbance, frames, dataset_
             if result.reason == "timeout":
                 return ExitCode.EXECUTION_ERROR, f"{action} did not finish in its step budget"
             on_keyframe()
-            observation = observe(sim, track, step, action, result, frames)
+            observation = observe(sim, track, step, action, result, frames, grants, noise)
         return ExitCode.TIMEOUT, f"{budgets.max_primitives} primitives used"
     except AgentFailure as failure:
         return failure.code, failure.detail
