@@ -117,6 +117,7 @@ def test_cli_grant_is_recorded_and_the_run_is_never_ranked(small_dataset, tmp_pa
     entry = load_entry(out, public_key=load_public_key(keys[1]))
     assert entry.verified and not entry.ranked and "grants: program, planner" in entry.labels
     assert entry.name == "random+program"
+    assert '<dd class="grants">program, planner</dd>' in (out / "report.html").read_text()
 
 
 # -- the local sandbox ------------------------------------------------------------------------------------
