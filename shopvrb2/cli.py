@@ -146,7 +146,9 @@ def info(root: DirArg, format: FormatOpt = "human") -> None:
         return
     console.print(f"[bold]{stats['dataset']}[/bold]  {stats['scenes']} scenes in {stats['shards']} shards, seed {stats['seed']}, "
                   f"format {stats['format_version']}")
-    console.print("splits: " + ", ".join(f"{k} {v}" for k, v in stats["splits"].items()))
+    kinds = stats["split_kinds"]
+    console.print("splits: " + ", ".join(f"{k} {v}" + (f" ({kinds[k]})" if kinds[k] != "public" else "")
+                                         for k, v in stats["splits"].items()))
     console.print("objects per scene: " + ", ".join(f"{k}: {v}" for k, v in stats["objects_per_scene"].items())
                   + "   table halves: " + ", ".join(f"{k} {v}" for k, v in stats["table_halves"].items())
                   + f"   re-sampled: {stats['resampled_fraction']:.1%}")
