@@ -31,7 +31,7 @@ from shopvrb2 import __version__
 from shopvrb2.errors import DatasetFileError, InvalidInputError, OutputDirError
 from shopvrb2.evaluator.disturb import disturbance_for
 from shopvrb2.evaluator.grants import declared_grants, parse_grants, probe_declared_grants
-from shopvrb2.evaluator.loading import load_agent_factory, resolve_spec
+from shopvrb2.evaluator.loading import check_agent_exists, load_agent_factory, resolve_spec
 from shopvrb2.evaluator.runner import Budgets, InProcessAgent, run_episode
 from shopvrb2.evaluator.sandbox import sandbox_unavailable
 from shopvrb2.evaluator.signing import PROTOCOL_VERSION, load_private_key, sign_submission
@@ -205,6 +205,7 @@ def run_grants(config: EvaluationConfig, deny: tuple[str, ...] = ()) -> tuple[st
     if config.agent.startswith(REMOTE_PREFIXES):
         declared: tuple[str, ...] = ()
     elif deny:
+        check_agent_exists(config.agent)  # a misspelt name fails here, with its did-you-mean
         with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
             ok, value = pool.submit(probe_declared_grants, config.agent, deny).result()
         if not ok:

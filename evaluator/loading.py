@@ -29,6 +29,29 @@ def registered_agents() -> dict[str, object]:
     return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
 
 
+def check_agent_exists(spec: str) -> None:
+    """Raise :class:`AgentLoadError` (with a did-you-mean) when ``spec`` names no registered agent, no file and
+    no importable top-level module; never runs the agent's code, so it may run outside the sandbox (which
+    hides the folders above the dataset from a confined process, and with them what a did-you-mean needs)."""
+    registered = registered_agents()
+    if spec in registered:
+        return
+    name, _, _ = spec.partition(":")
+    path = Path(name if name.endswith(".py") else f"{name}.py")
+    if path.is_file():
+        return
+    if name.endswith(".py"):
+        raise AgentLoadError(f"agent {spec!r}: no such file {path}.{did_you_mean(str(path), _python_files(path.parent))}")
+    if importlib.util.find_spec(name.split(".")[0]) is None:
+        raise AgentLoadError(_no_module(spec, name, path, registered))
+
+
+def _no_module(spec: str, name: str, path: Path, registered: dict[str, object]) -> str:
+    known = ", ".join(sorted(registered)) or "none"
+    hint = did_you_mean(name, [*registered, *(p.removesuffix(".py") for p in _python_files(path.parent))])
+    return f"agent {spec!r}: no file {path} here, no module {name}, and no registered agent of that name (registered: {known}).{hint}"
+
+
 def load_agent_factory(spec: str) -> Callable[[], object]:
     """A zero-argument callable that makes a fresh agent for ``spec`` (see the module docstring)."""
     registered = registered_agents()
@@ -38,16 +61,12 @@ def load_agent_factory(spec: str) -> Callable[[], object]:
     path = Path(name if name.endswith(".py") else f"{name}.py")
     if path.is_file():
         return _factory(_pick(_import_file(path, spec), attr, spec), spec)
-    if name.endswith(".py"):
-        raise AgentLoadError(f"agent {spec!r}: no such file {path}.{did_you_mean(str(path), _python_files(path.parent))}")
+    check_agent_exists(spec)
     try:
         module = importlib.import_module(name)
     except ModuleNotFoundError as exc:
         if exc.name and name.startswith(exc.name):
-            known = ", ".join(sorted(registered)) or "none"
-            hint = did_you_mean(name, [*registered, *(p.removesuffix(".py") for p in _python_files(path.parent))])
-            raise AgentLoadError(f"agent {spec!r}: no file {path} here, no module {name}, and no registered agent "
-                                 f"of that name (registered: {known}).{hint}") from None
+            raise AgentLoadError(_no_module(spec, name, path, registered)) from None
         raise AgentLoadError(f"agent {spec!r} failed to import: {exc}") from None
     except Exception as exc:
         raise AgentLoadError(f"agent {spec!r} failed to import: {type(exc).__name__}: {exc}") from None

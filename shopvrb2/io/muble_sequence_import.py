@@ -101,7 +101,7 @@ def keyframes_from_muble(doc: dict, scene: Scene, path: Path) -> tuple[list[Keyf
                                        value=reading if measured else None),
                 robot=RobotState(eef_position=tuple(robot["pos"]), eef_orientation=_wxyz(robot["ori"]),
                                  gripper_opening=opening, gripper_closing=bool(robot["gripper_closed"]),
-                                 wrist_force=(0.0, 0.0, 0.0), arm_qpos=[]),
+                                 arm_qpos=[]),
                 objects=states, image=EncodedImage(bytes=image, path=f"{scene.scene_id}_{n:03d}.png"),
                 depth=EncodedImage(bytes=b"", path=f"{scene.scene_id}_{n:03d}_depth.png"), masks=masks,
                 sim_time=0.0))
