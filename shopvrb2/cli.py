@@ -353,6 +353,15 @@ def leaderboard(
     console.print(f"{len(entries)} submissions ({sum(e.verified for e in entries)} verified) → {page}")
 
 
+def _add_train_commands() -> None:
+    from shopvrb2.baselines.clier.command import train_app
+
+    app.add_typer(train_app, name="train")
+
+
+_add_train_commands()
+
+
 def _one_line(exc: BaseException) -> str:
     if isinstance(exc, ValidationError):
         err = exc.errors()[0]

@@ -1,0 +1,152 @@
+"""Training data for CLIER from a generated dataset's public Parquet splits, read as any user would.
+
+Only the public files are read: ``data/`` (instructions and programs of the train and val splits) and
+``sequences/`` (the oracle's demonstration keyframes). Nothing under ``private/`` is ever opened, and a
+split whose ground truth is withheld is refused.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from shopvrb2.baselines.clier.features import ACTIONS, MAX_OBJECTS, encode
+from shopvrb2.baselines.clier.graph import SceneGraph, sub_goal
+from shopvrb2.baselines.oracle import ObservedScene
+from shopvrb2.errors import DatasetFileError, InvalidInputError
+from shopvrb2.generators import oracle
+from shopvrb2.io.layout import PRIVATE_DIR
+from shopvrb2.io.manifest import read_manifest
+from shopvrb2.io.shards import read_table, sha256_file
+from shopvrb2.programs import ProgramNode, nodes_to_strings
+from shopvrb2.records import AgentAction, Keyframe, Observation, VisibleObject
+
+SCENE_COLUMNS = ["scene_id", "family", "instruction", "program", "ground_truth_withheld", "objects"]
+KEYFRAME_COLUMNS = ["scene_id", "step", "action", "result", "robot", "objects", "sim_time"]
+
+
+@dataclass(frozen=True)
+class Task:
+    """One scene's task as training needs it: the instruction, its program and the visible attributes."""
+
+    scene_id: str
+    family: str
+    instruction: str
+    program: list[ProgramNode]
+    objects: list[VisibleObject]
+
+
+def fingerprint(root: Path | str) -> str:
+    """sha256 of the dataset's manifest (which shards, with their hashes)."""
+    return sha256_file(Path(root) / "manifest.json")
+
+
+def _public(paths: list[str]) -> list[str]:
+    return [p for p in paths if not p.startswith(f"{PRIVATE_DIR}/")]
+
+
+def load_tasks(root: Path | str, split: str) -> list[Task]:
+    """The instructions, programs and visible attributes of a public split."""
+    root = Path(root)
+    manifest = read_manifest(root)
+    if split not in manifest.counts:
+        raise InvalidInputError(f"{root} has no {split!r} split (it has: {', '.join(manifest.counts)})")
+    tasks = []
+    for path in _public([s.path for s in manifest.shards if s.split == split]):
+        for row in read_table(root / path, columns=SCENE_COLUMNS).to_pylist():
+            if row["ground_truth_withheld"]:
+                raise InvalidInputError(f"{root}: the {split} split's ground truth is withheld; train on train/val")
+            objects = [VisibleObject(**{k: o[k] for k in VisibleObject.model_fields}) for o in row["objects"]]
+            tasks.append(Task(row["scene_id"], row["family"], row["instruction"],
+                              [ProgramNode.model_validate(n) for n in row["program"]], objects))
+    return tasks
+
+
+def program_pairs(root: Path | str, split: str) -> list[tuple[str, list[str]]]:
+    """(instruction, program tokens) of every scene of a public split."""
+    return [(t.instruction, nodes_to_strings(t.program)) for t in load_tasks(root, split)]
+
+
+def load_demonstrations(root: Path | str, split: str) -> dict[str, list[Keyframe]]:
+    """The public demonstration keyframes of ``split`` (without images) by scene id, in step order."""
+    root = Path(root)
+    paths = _public([s.path for s in read_manifest(root).sequence_shards if s.split == split])
+    if not paths:
+        raise DatasetFileError(f"{root}: no public demonstrations for split {split!r} (generated with --no-sequences?)")
+    empty = {"bytes": b"", "path": ""}
+    episodes: dict[str, list[Keyframe]] = {}
+    for path in paths:
+        for row in read_table(root / path, columns=KEYFRAME_COLUMNS).to_pylist():
+            keyframe = Keyframe.model_validate({**row, "image": empty, "depth": empty, "masks": []})
+            episodes.setdefault(keyframe.scene_id, []).append(keyframe)
+    return {k: sorted(v, key=lambda f: f.step) for k, v in episodes.items()}
+
+
+def as_observation(keyframe: Keyframe) -> Observation:
+    """A demonstration keyframe as the state-track observation an agent would have received."""
+    action = keyframe.action
+    last = None if action.primitive == "START" else AgentAction(kind="primitive", primitive=action.primitive,
+                                                                target=action.target, side=action.side)
+    robot = keyframe.robot.model_copy(update={"wrist_force": (0.0, 0.0, 0.0)})  # agents get no raw force
+    return Observation(step=keyframe.step, track="state", sim_time=keyframe.sim_time, robot=robot, last_action=last,
+                       result=None if last is None else keyframe.result, objects=keyframe.objects)
+
+
+@dataclass
+class PlannerSamples:
+    """Stacked planner samples: inputs, the next recorded action and its target (-1: untargeted)."""
+
+    goal: np.ndarray  # (S, G)
+    objects: np.ndarray  # (S, MAX_OBJECTS, F)
+    mask: np.ndarray  # (S, MAX_OBJECTS) bool
+    action: np.ndarray  # (S,) int64
+    target: np.ndarray  # (S,) int64
+
+    def __len__(self) -> int:
+        return len(self.action)
+
+
+def label_of(next_keyframe: Keyframe | None) -> tuple[str, int]:
+    if next_keyframe is None:
+        return "done", -1
+    action = next_keyframe.action
+    if action.primitive == "move" and action.side:
+        return "move_side", -1
+    return action.primitive, action.target
+
+
+def episode_samples(task: Task, keyframes: list[Keyframe]) -> list[tuple]:
+    """(goal, objects, mask, action, target) for each keyframe of one demonstration where the executor asks
+    for an action. The last keyframe is labelled ``done`` when the oracle, on that observation, has nothing
+    left to do (the demonstration ended on its own); otherwise it has no label and is left out."""
+    graph = SceneGraph(task.objects)
+    samples = []
+    for k, keyframe in enumerate(keyframes):
+        observation = as_observation(keyframe)
+        graph.update(observation)
+        result = graph.run(task.program)
+        goal = sub_goal(result, observation)
+        if goal is None or len(observation.objects) > MAX_OBJECTS:
+            continue
+        following = keyframes[k + 1] if k + 1 < len(keyframes) else None
+        if following is None and oracle.next_action(ObservedScene(observation), result) is not None:
+            continue
+        name, target = label_of(following)
+        samples.append((*encode(observation, goal), ACTIONS.index(name), target))
+    return samples
+
+
+def planner_samples(root: Path | str, split: str) -> PlannerSamples:
+    """Every labelled keyframe of a public split's demonstrations."""
+    tasks = {t.scene_id: t for t in load_tasks(root, split)}
+    rows = []
+    for scene_id, keyframes in sorted(load_demonstrations(root, split).items()):
+        if scene_id in tasks and tasks[scene_id].program:
+            rows.extend(episode_samples(tasks[scene_id], keyframes))
+    if not rows:
+        raise DatasetFileError(f"{root}: no planner samples in split {split!r}")
+    goal, objects, mask, action, target = zip(*rows, strict=True)
+    return PlannerSamples(np.stack(goal), np.stack(objects), np.stack(mask), np.asarray(action, np.int64),
+                          np.asarray(target, np.int64))

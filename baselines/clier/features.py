@@ -1,0 +1,76 @@
+"""The planner's input: a goal token and one token per object, built only from what an agent receives.
+
+Object features come from the state-track ``ObjectState`` (flags, contacts, box, measured-or-not) and the
+agent's :class:`~shopvrb2.baselines.clier.graph.SubGoal`; the goal token from the sub-goal's kind, the
+proprioception an agent gets (gripper opening and closing; no wrist force) and the last action and its
+result. The same function builds training samples from demonstration keyframes and the agent's input at
+run time, so the two cannot drift apart.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from shopvrb2.baselines.clier.graph import GOAL_KINDS, SubGoal
+from shopvrb2.records import PRIMITIVES, Observation
+from shopvrb2.sim.simulation import support_height
+
+MAX_OBJECTS = 5
+#: the planner's output classes: the primitives, ``move_side`` (a move to the goal's table part) and ``done``
+ACTIONS = ("move", "move_side", "approach", "close_gripper", "open_gripper", "lift", "lower", "weigh", "squeeze", "done")
+TARGETED = frozenset({"move", "approach", "close_gripper", "lift", "lower", "weigh", "squeeze"})
+LAST_ACTIONS = ("none", "START", *PRIMITIVES)
+OBJECT_FEATURES = ("exists", "in_gripper", "approached", "raised", "gripper_over", "weight_known", "stiffness_known",
+                   "is_primary", "is_secondary", "is_member", "on_goal_side", "rests_on_secondary", "touches_table",
+                   "touches_finger", "touches_arm", "touches_object", "touches_secondary", "put_down", "landed",
+                   "over_secondary", "support_gap", "distance_to_secondary")
+GOAL_FEATURES = (*(f"goal_{k}" for k in GOAL_KINDS), "gripper_closing", "gripper_opening", "holding",
+                 *(f"last_{a}" for a in LAST_ACTIONS), "last_failed")
+PUT_DOWN_GAP, LANDED_GAP, OVER_TOLERANCE = 0.01, 0.04, 0.02  # m, as the oracle's thresholds
+FINGERS, ARM, TABLE = {-2, -3}, -4, -1
+
+
+def object_features(observation: Observation, goal: SubGoal) -> np.ndarray:
+    """(MAX_OBJECTS, len(OBJECT_FEATURES)) float32; absent objects are all zero."""
+    out = np.zeros((MAX_OBJECTS, len(OBJECT_FEATURES)), np.float32)
+    states = observation.objects[:MAX_OBJECTS]
+    boxes = [(np.asarray(s.aabb_min), np.asarray(s.aabb_max)) for s in states]
+    second = goal.secondary
+    for i, s in enumerate(states):
+        lo, hi = boxes[i]
+        touching = set(s.touching)
+        gap = float(lo[2] - support_height([b for j, b in enumerate(boxes) if j != i], lo, hi))
+        others = {t for t in touching if t >= 0}
+        distance = (float(np.linalg.norm(np.asarray(s.position[:2]) - np.asarray(states[second].position[:2])))
+                    if 0 <= second < len(states) else 1.0)
+        side = goal.side
+        on_side = bool(side) and (s.position[1] < 0 if side == "left" else s.position[1] > 0)
+        rests = (second >= 0 and second in touching and not FINGERS & touching
+                 and s.position[2] > states[second].position[2])
+        out[i] = (1.0, s.in_gripper, s.approached, s.raised, s.gripper_over, s.weight_g is not None,
+                  s.stiffness is not None, i == goal.primary, i == second, i in goal.members, on_side, rests,
+                  TABLE in touching, bool(FINGERS & touching), ARM in touching, bool(others), second in touching,
+                  gap < PUT_DOWN_GAP, gap < LANDED_GAP and bool(touching - FINGERS - {ARM}),
+                  distance < OVER_TOLERANCE, min(max(gap, 0.0), 0.2) / 0.2, min(distance, 0.3) / 0.3)
+    return out
+
+
+def goal_features(observation: Observation, goal: SubGoal) -> np.ndarray:
+    """(len(GOAL_FEATURES),) float32."""
+    out = np.zeros(len(GOAL_FEATURES), np.float32)
+    out[GOAL_KINDS.index(goal.kind)] = 1.0
+    k = len(GOAL_KINDS)
+    robot = observation.robot
+    out[k:k + 3] = (robot.gripper_closing, robot.gripper_opening / 0.08, any(s.in_gripper for s in observation.objects))
+    last = observation.last_action
+    name = "START" if observation.step == 0 else (last.primitive if last is not None and last.primitive else "none")
+    out[k + 3 + LAST_ACTIONS.index(name)] = 1.0
+    out[-1] = observation.result is not None and not observation.result.success
+    return out
+
+
+def encode(observation: Observation, goal: SubGoal) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(goal features, object features, object mask) for one keyframe."""
+    mask = np.zeros(MAX_OBJECTS, bool)
+    mask[:min(len(observation.objects), MAX_OBJECTS)] = True
+    return goal_features(observation, goal), object_features(observation, goal), mask

@@ -1,0 +1,215 @@
+"""Training CLIER's modules from a dataset's public splits: deterministic on CPU for a seed, resumable.
+
+Each module trains for a fixed number of epochs on the train split and keeps the weights of the epoch with
+the best validation metric (program: exact match of the greedy program; planner: next-action accuracy,
+target included). Every ``save_every`` steps and at the end of each epoch the full training state (weights,
+optimiser, position, best so far) is written atomically to ``OUT/MODULE/train-state.pt``; a rerun of the
+same command continues from there and ends with the same bytes as an uninterrupted run. Batches come from
+a per-epoch permutation seeded by (seed, epoch), and the weights are initialised from the seed alone.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.nn import functional as F
+
+from shopvrb2 import __version__
+from shopvrb2.baselines.clier import data as clier_data
+from shopvrb2.baselines.clier.checkpoint import write_module
+from shopvrb2.baselines.clier.features import ACTIONS, GOAL_FEATURES, OBJECT_FEATURES
+from shopvrb2.baselines.clier.models import ActionPlanner, ProgramGenerator
+from shopvrb2.baselines.clier.tokens import END, PAD, START, Vocabulary, words
+from shopvrb2.errors import OutputDirError
+from shopvrb2.io.layout import atomic_write_bytes
+from shopvrb2.io.manifest import read_manifest
+
+STATE = "train-state.pt"
+
+
+@dataclass(frozen=True)
+class TrainSettings:
+    """What a training run depends on (a resume must have the same)."""
+
+    module: str
+    data: str
+    fingerprint: str
+    seed: int = 0
+    epochs: int = 30
+    batch_size: int = 64
+    lr: float = 2e-3
+    threads: int = 1
+    save_every: int = 50
+
+
+@dataclass
+class Batches:
+    """A training split as tensors, and how one batch becomes a loss."""
+
+    tensors: tuple[torch.Tensor, ...]
+    loss: Callable[[torch.nn.Module, tuple[torch.Tensor, ...]], torch.Tensor]
+    validate: Callable[[torch.nn.Module], dict[str, float]]
+    metric: str
+
+
+def _pad(rows: list[list[int]]) -> torch.Tensor:
+    out = torch.zeros((len(rows), max(map(len, rows))), dtype=torch.long)
+    for i, row in enumerate(rows):
+        out[i, :len(row)] = torch.tensor(row, dtype=torch.long)
+    return out
+
+
+def program_accuracy(model: ProgramGenerator, word_vocab: Vocabulary, token_vocab: Vocabulary,
+                     pairs: list[tuple[str, list[str]]], batch_size: int = 256) -> float:
+    """Share of instructions whose greedy program equals the ground-truth program token for token."""
+    right = 0
+    for start in range(0, len(pairs), batch_size):
+        chunk = pairs[start:start + batch_size]
+        predicted = model.greedy(_pad([word_vocab.encode(words(text)) for text, _ in chunk]),
+                                 token_vocab.index[START], token_vocab.index[END])
+        right += sum(token_vocab.decode(p) == program for p, (_, program) in zip(predicted, chunk, strict=True))
+    return right / max(1, len(pairs))
+
+
+def _program_setup(settings: TrainSettings) -> tuple[Callable[[], torch.nn.Module], Batches, dict]:
+    train = clier_data.program_pairs(settings.data, "train")
+    val = clier_data.program_pairs(settings.data, "val")
+    word_vocab = Vocabulary(w for text, _ in train for w in words(text))
+    token_vocab = Vocabulary(t for _, program in train for t in program)
+    sources = _pad([word_vocab.encode(words(text)) for text, _ in train])
+    targets = _pad([token_vocab.encode([START, *program, END]) for _, program in train])
+
+    def loss(model, batch):
+        src, tgt = batch
+        logits = model(src, tgt)
+        return F.cross_entropy(logits.reshape(-1, logits.shape[-1]), tgt[:, 1:].reshape(-1),
+                               ignore_index=token_vocab.index[PAD])
+
+    def validate(model):
+        return {"val_exact_match": program_accuracy(model, word_vocab, token_vocab, val),
+                "train_exact_match": program_accuracy(model, word_vocab, token_vocab, train[:500])}
+
+    card = {"instruction_words": word_vocab.tokens, "program_tokens": token_vocab.tokens,
+            "train_examples": len(train), "val_examples": len(val)}
+    return (lambda: ProgramGenerator(len(word_vocab), len(token_vocab)),
+            Batches((sources, targets), loss, validate, "val_exact_match"), card)
+
+
+def planner_accuracy(model: ActionPlanner, samples: clier_data.PlannerSamples) -> dict[str, float]:
+    """Next-action accuracy (the action, and its target where it has one) and action-only accuracy."""
+    with torch.no_grad():
+        action, target = model(torch.from_numpy(samples.goal), torch.from_numpy(samples.objects),
+                               torch.from_numpy(samples.mask))
+    action_ok = action.argmax(-1).numpy() == samples.action
+    untargeted = samples.target < 0
+    target_ok = untargeted | (target.argmax(-1).numpy() == samples.target)
+    return {"val_next_action_accuracy": float(np.mean(action_ok & target_ok)),
+            "val_action_accuracy": float(np.mean(action_ok))}
+
+
+def _planner_setup(settings: TrainSettings) -> tuple[Callable[[], torch.nn.Module], Batches, dict]:
+    train = clier_data.planner_samples(settings.data, "train")
+    val = clier_data.planner_samples(settings.data, "val")
+    tensors = tuple(torch.from_numpy(a) for a in (train.goal, train.objects, train.mask, train.action, train.target))
+
+    def loss(model, batch):
+        goal, objects, mask, action, target = batch
+        action_logits, target_logits = model(goal, objects, mask)
+        targeted = target >= 0
+        pointer = F.cross_entropy(target_logits[targeted], target[targeted]) if targeted.any() else 0.0
+        return F.cross_entropy(action_logits, action) + pointer
+
+    card = {"actions": list(ACTIONS), "goal_features": list(GOAL_FEATURES), "object_features": list(OBJECT_FEATURES),
+            "train_examples": len(train), "val_examples": len(val)}
+    return (lambda: ActionPlanner(len(GOAL_FEATURES), len(OBJECT_FEATURES), len(ACTIONS)),
+            Batches(tensors, loss, lambda m: planner_accuracy(m, val), "val_next_action_accuracy"), card)
+
+
+SETUPS = {"program": _program_setup, "planner": _planner_setup}
+
+
+def _save_state(path: Path, state: dict) -> None:
+    buffer = io.BytesIO()
+    torch.save(state, buffer)
+    atomic_write_bytes(path, buffer.getvalue())
+
+
+def train_module(settings: TrainSettings, out: Path, command: str = "", *,
+                 on_step: Callable[[int, int], None] | None = None, stop_after: int | None = None) -> dict | None:
+    """Train one module into ``out/MODULE/`` and return its card (None when stopped by ``stop_after`` steps,
+    which simulates an interruption for the tests). A rerun with the same settings resumes."""
+    torch.use_deterministic_algorithms(True)
+    torch.set_num_threads(settings.threads)
+    folder = out / settings.module
+    state_path = folder / STATE
+    make_model, batches, card_extra = SETUPS[settings.module](settings)
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(settings.seed)
+        model = make_model()
+    optimiser = torch.optim.Adam(model.parameters(), lr=settings.lr)
+    state = {"epoch": 0, "step": 0, "best": None, "best_epoch": -1, "best_weights": None, "seconds": 0.0, "history": []}
+    if state_path.exists():
+        saved = torch.load(state_path, weights_only=False)
+        if saved["settings"] != asdict(settings):
+            raise OutputDirError(f"{folder} holds a training run with other settings; rerun with the same ones to "
+                                 "resume, or choose another --out")
+        model.load_state_dict(saved["model"])
+        optimiser.load_state_dict(saved["optimiser"])
+        state = saved["progress"]
+    n = len(batches.tensors[0])
+    per_epoch = (n + settings.batch_size - 1) // settings.batch_size
+    total, done_steps = settings.epochs * per_epoch, state["epoch"] * per_epoch + state["step"]
+    started = time.perf_counter()
+    steps_this_run = 0
+
+    def checkpoint() -> None:
+        progress = {**state, "seconds": state["seconds"] + time.perf_counter() - started}
+        _save_state(state_path, {"settings": asdict(settings), "model": model.state_dict(),
+                                 "optimiser": optimiser.state_dict(), "progress": progress})
+
+    while state["epoch"] < settings.epochs:
+        order = torch.randperm(n, generator=torch.Generator().manual_seed(settings.seed * 100_003 + state["epoch"]))
+        model.train()
+        while state["step"] < per_epoch:
+            index = order[state["step"] * settings.batch_size:(state["step"] + 1) * settings.batch_size]
+            loss = batches.loss(model, tuple(t[index] for t in batches.tensors))
+            optimiser.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), 5.0)
+            optimiser.step()
+            state["step"] += 1
+            done_steps += 1
+            steps_this_run += 1
+            if on_step:
+                on_step(done_steps, total)
+            if stop_after is not None and steps_this_run >= stop_after:
+                checkpoint()
+                return None
+            if state["step"] % settings.save_every == 0:
+                checkpoint()
+        model.eval()
+        metrics = batches.validate(model)
+        state["history"].append({"epoch": state["epoch"], **metrics})
+        if state["best"] is None or metrics[batches.metric] > state["best"][batches.metric]:
+            state["best"], state["best_epoch"] = metrics, state["epoch"]
+            state["best_weights"] = {k: v.clone() for k, v in model.state_dict().items()}
+        state["epoch"], state["step"] = state["epoch"] + 1, 0
+        checkpoint()
+    model.load_state_dict(state["best_weights"])
+    manifest = read_manifest(Path(settings.data))
+    card = {"module": settings.module, "command": command, "data_seed": manifest.seed, "dataset": manifest.dataset,
+            "dataset_fingerprint": settings.fingerprint, "dataset_counts": manifest.counts,
+            "training_seconds": round(state["seconds"] + time.perf_counter() - started, 1),
+            "selected_epoch": state["best_epoch"], "val_metrics": state["best"], "history": state["history"],
+            "settings": {k: v for k, v in asdict(settings).items() if k not in ("data", "fingerprint")},
+            "parameters": sum(p.numel() for p in model.parameters()), "shopvrb2_version": __version__,
+            "torch_version": torch.__version__, **card_extra}
+    write_module(folder, model, card)
+    return json.loads((folder / "card.json").read_text())
