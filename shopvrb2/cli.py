@@ -265,8 +265,14 @@ def evaluate(
     address: AddressOpt = None,
     agent_version: Annotated[str, typer.Option(help="Recorded in the submission metadata.")] = "",
     commit: Annotated[str, typer.Option(help="The agent's code commit, recorded in the submission metadata.")] = "",
+    checkpoint: Annotated[Path | None, typer.Option(help="clier only: a checkpoint folder from 'shopvrb2 train clier' (default: the shipped one).")] = None,
+    gt: Annotated[str, typer.Option(help="clier only: ablations with ground truth: program, or program,planner (unranked).")] = "",
 ) -> None:
     """Run an agent closed-loop on a split; print the success and failure-type tables; write a submission."""
+    if agent == "clier":
+        from shopvrb2.baselines.clier.command import configure_evaluation
+
+        agent_version = " ".join(filter(None, [agent_version, configure_evaluation(checkpoint, gt)]))
     from shopvrb2.evaluator.evaluate import EvaluationConfig, write_reports
     from shopvrb2.evaluator.evaluate import evaluate as run
     from shopvrb2.evaluator.report import print_tables

@@ -55,3 +55,25 @@ def clier(
         metrics = ", ".join(f"{k} {v:.4f}" for k, v in card["val_metrics"].items())
         console.print(f"clier {name}: {card['parameters']} parameters, {card['training_seconds']:.0f} s, "
                       f"epoch {card['selected_epoch']} kept ({metrics}) → {out / name}/")
+
+
+def configure_evaluation(checkpoint: Path | None, gt: str) -> str:
+    """Check ``--checkpoint`` / ``--gt`` of ``shopvrb2 evaluate clier`` up front (a bad checkpoint is one
+    line, before any episode runs), hand them to the agent processes through the environment, and return
+    the note recorded in the submission's ``agent_version`` (which checkpoint, which ground truth)."""
+    import hashlib
+    import os
+
+    from shopvrb2.baselines.clier.agent import CHECKPOINT_ENV, GT_ENV, parse_gt
+    from shopvrb2.baselines.clier.checkpoint import SHIPPED, WEIGHTS, load_module
+
+    parts = parse_gt(gt)
+    folder = (checkpoint or SHIPPED).resolve()
+    digest = hashlib.sha256()
+    for module in ("program", "planner"):
+        if module not in parts:
+            load_module(folder / module, module)
+            digest.update((folder / module / WEIGHTS).read_bytes())
+    os.environ[CHECKPOINT_ENV], os.environ[GT_ENV] = str(folder), ",".join(parts)
+    notes = [f"weights={digest.hexdigest()[:12]}"] if len(parts) < 2 else []
+    return " ".join(notes + ([f"gt={','.join(parts)}"] if parts else []))

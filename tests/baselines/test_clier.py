@@ -1,0 +1,127 @@
+"""CLIER (state track): training is deterministic and resumes to the same bytes, checkpoints round-trip and
+a mismatched one is refused in one line, the shipped checkpoints succeed through the public protocol
+without any privileged input, and a program the executor cannot read ends as program_error."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("safetensors")
+
+from shopvrb2.baselines.clier import data as clier_data  # noqa: E402
+from shopvrb2.baselines.clier.agent import ClierAgent  # noqa: E402
+from shopvrb2.baselines.clier.checkpoint import SHIPPED, CheckpointError, load_module  # noqa: E402
+from shopvrb2.baselines.clier.train import TrainSettings, train_module  # noqa: E402
+from shopvrb2.errors import InvalidInputError  # noqa: E402
+from shopvrb2.evaluator.runner import InProcessAgent, run_episode  # noqa: E402
+from shopvrb2.io.dataset import load_episodes  # noqa: E402
+from shopvrb2.sim.simulation import Simulation  # noqa: E402
+from shopvrb2.world.assembly import build_world  # noqa: E402
+
+CLI = [sys.executable, "-m", "shopvrb2.cli"]
+
+
+def _settings(root, module: str, **kw) -> TrainSettings:
+    base = dict(module=module, data=str(root), fingerprint=clier_data.fingerprint(root), seed=3, epochs=2,
+                batch_size=4 if module == "program" else 16, save_every=2)
+    return TrainSettings(**{**base, **kw})
+
+
+@pytest.mark.parametrize("module", ["program", "planner"])
+def test_training_is_deterministic_and_resumes_to_the_same_bytes(small_dataset, tmp_path, module):
+    settings = _settings(small_dataset, module)
+    train_module(settings, tmp_path / "a")
+    train_module(settings, tmp_path / "b")
+    weights = (tmp_path / "a" / module / "model.safetensors").read_bytes()
+    assert weights == (tmp_path / "b" / module / "model.safetensors").read_bytes()
+    assert train_module(settings, tmp_path / "c", stop_after=4) is None, "interrupted after 4 steps"
+    assert not (tmp_path / "c" / module / "model.safetensors").exists()
+    card = train_module(settings, tmp_path / "c")
+    assert (tmp_path / "c" / module / "model.safetensors").read_bytes() == weights
+    assert card["dataset_fingerprint"] == settings.fingerprint and card["data_seed"] == 7
+    other = train_module(_settings(small_dataset, module, seed=4), tmp_path / "d")
+    assert (tmp_path / "d" / module / "model.safetensors").read_bytes() != weights, other["module"]
+
+
+def test_resume_with_other_settings_is_refused(small_dataset, tmp_path):
+    train_module(_settings(small_dataset, "planner"), tmp_path, stop_after=1)
+    with pytest.raises(Exception, match="other settings"):
+        train_module(_settings(small_dataset, "planner", lr=0.1), tmp_path)
+
+
+def test_a_checkpoint_round_trips(small_dataset, tmp_path):
+    settings = _settings(small_dataset, "planner", epochs=1)
+    train_module(settings, tmp_path)
+    state = torch.load(tmp_path / "planner" / "train-state.pt", weights_only=False)
+    model, card = load_module(tmp_path / "planner", "planner")
+    best = state["progress"]["best_weights"]
+    assert all(torch.equal(v, best[k]) for k, v in model.state_dict().items())
+    assert card["module"] == "planner" and card["config"] == model.config
+
+
+@pytest.mark.parametrize("edit, words", [
+    (lambda c: c.update(actions=c["actions"][::-1]), "action vocabulary"),
+    (lambda c: c.update(object_features=c["object_features"][:-1]), "object features"),
+    (lambda c: c["config"].update(d_model=16), "do not match the card's shapes"),
+    (lambda c: c.update(module="program"), "expected 'planner'"),
+])
+def test_a_card_that_does_not_match_the_code_is_refused(small_dataset, tmp_path, edit, words):
+    train_module(_settings(small_dataset, "planner", epochs=1), tmp_path)
+    path = tmp_path / "planner" / "card.json"
+    card = json.loads(path.read_text())
+    edit(card)
+    path.write_text(json.dumps(card))
+    with pytest.raises(CheckpointError, match=words):
+        load_module(tmp_path / "planner", "planner")
+
+
+def test_cli_refuses_a_bad_checkpoint_in_one_line(small_dataset, tmp_path):
+    (tmp_path / "ckpt" / "planner").mkdir(parents=True)
+    proc = subprocess.run([*CLI, "evaluate", "clier", "--data", str(small_dataset), "--checkpoint", str(tmp_path / "ckpt"),
+                           "--out", str(tmp_path / "out")], capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 2 and "no card.json" in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
+
+
+def test_the_program_data_never_reads_private_files(small_dataset):
+    with pytest.raises(InvalidInputError, match="withheld"):
+        clier_data.program_pairs(small_dataset, "test")
+    assert clier_data.load_demonstrations(small_dataset, "train")
+    with pytest.raises(Exception, match="no public demonstrations"):
+        clier_data.load_demonstrations(small_dataset, "test")
+
+
+@pytest.fixture(scope="module")
+def sim():
+    return Simulation(build_world("shop-vrb2"))
+
+
+def test_shipped_checkpoints_succeed_without_privileged_input(small_dataset, sim):
+    """The committed checkpoints, loaded as a fresh clone would, on the 10 train episodes of a dataset they
+    were not trained on; the agent is told no dataset path, so it cannot read any ground truth."""
+    agent = ClierAgent(SHIPPED)
+    scenes = load_episodes(small_dataset, "train", images=False)
+    codes = [run_episode(sim, s, InProcessAgent(agent), track="state", seed=s.index, dataset_root="")[0].code
+             for s in scenes]
+    assert sum(c in ("correct_answer", "task_success") for c in codes) >= 7, codes
+    assert agent.stats["network"] > 0 and agent.stats["oracle_planner"] == 0
+
+
+def test_an_unparseable_program_ends_as_program_error(small_dataset, sim):
+    agent = ClierAgent(SHIPPED)
+    agent.reader.tokens_for = lambda instruction: ["scene", "filter_colour", "<UNK>"]
+    scene = load_episodes(small_dataset, "train", images=False)[0]
+    result, _ = run_episode(sim, scene, InProcessAgent(agent), track="state", seed=1, dataset_root="")
+    assert result.code == "program_error" and result.primitives == 0
+
+
+def test_a_program_the_executor_cannot_run_ends_as_program_error(small_dataset, sim):
+    agent = ClierAgent(SHIPPED)
+    agent.reader.tokens_for = lambda instruction: ["scene", "filter_colour[no-such-colour]", "pick_up"]
+    scene = load_episodes(small_dataset, "train", images=False)[0]
+    result, _ = run_episode(sim, scene, InProcessAgent(agent), track="state", seed=1, dataset_root="")
+    assert result.code == "program_error"
