@@ -1,0 +1,147 @@
+"""CLIER (state track, learned reasoning): the figures of docs/baselines.md, measured in one run.
+
+Run: ``.venv/bin/python bench/clier.py --data DIR [--checkpoint DIR] [--episodes N] [--workers 2]``
+(DIR: a dataset from ``shopvrb2 generate``; the checkpoints default to the shipped ones). Writes
+``bench/results/clier.json`` and prints a summary.
+
+- ``program``: exact match of the greedy program on every test-split instruction, and on the same scenes
+  re-worded with the held-out phrasings (:mod:`shopvrb2.generators.phrasings`); malformed outputs counted.
+- ``planner``: next-action accuracy (action and target) on the val split's demonstration keyframes.
+- ``latency``: reasoning per keyframe on one core (``torch.set_num_threads(1)``): scene graph, executor,
+  features and the planner, replayed over val keyframes; and the program generator once per instruction.
+  Medians over the calls.
+- ``closed_loop``: ``clier`` and ``oracle`` on the first N test episodes, one after the other in the same
+  run (same workers): success per family, outcome shares, wall time, and the share of network actions.
+- ``training``: the training time and validation metrics written in the checkpoints' cards.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import time
+from collections import Counter
+from pathlib import Path
+
+import torch
+
+import shopvrb2  # noqa: F401
+from shopvrb2.baselines.clier import data as clier_data
+from shopvrb2.baselines.clier.agent import Planner, ProgramReader
+from shopvrb2.baselines.clier.checkpoint import SHIPPED, read_card
+from shopvrb2.baselines.clier.graph import SceneGraph, sub_goal
+from shopvrb2.baselines.clier.train import planner_accuracy
+from shopvrb2.evaluator.evaluate import EvaluationConfig, evaluate, write_reports
+from shopvrb2.generators.phrasings import rephrase
+from shopvrb2.io.dataset import load_episodes
+from shopvrb2.programs import Status, nodes_to_strings
+
+RESULTS = Path(__file__).parent / "results"
+
+
+def program_figures(root: Path, folder: Path) -> dict:
+    reader = ProgramReader(folder / "program")
+    scenes = load_episodes(root, "test", images=False)  # the bench scores, so it may read the withheld truth
+    out = {}
+    for name, text_of in (("test", lambda s: s.instruction),
+                          ("test_heldout_phrasing", lambda s: rephrase(s.family, s.program, 1, s.index))):
+        right, malformed, per_family = 0, 0, Counter()
+        for scene in scenes:
+            tokens = reader.tokens_for(text_of(scene))
+            ok = tokens == nodes_to_strings(scene.program)
+            right += ok
+            per_family[scene.family] += ok
+            malformed += reader(text_of(scene)) is None
+        out[name] = {"n": len(scenes), "exact_match": right / len(scenes), "malformed": malformed,
+                     "per_family": {f: per_family[f] / sum(s.family == f for s in scenes)
+                                    for f in sorted({s.family for s in scenes})}}
+    examples = [(s.instruction, rephrase(s.family, s.program, 1, s.index)) for s in scenes[:5]]
+    out["heldout_examples"] = examples
+    return out
+
+
+def planner_figures(root: Path, folder: Path) -> dict:
+    planner = Planner(folder / "planner")
+    samples = clier_data.planner_samples(root, "val")
+    return {"val_keyframes": len(samples), **planner_accuracy(planner.model, samples)}
+
+
+def latency_figures(root: Path, folder: Path, limit: int = 300) -> dict:
+    torch.set_num_threads(1)
+    reader, planner = ProgramReader(folder / "program"), Planner(folder / "planner")
+    tasks = {t.scene_id: t for t in clier_data.load_tasks(root, "val")}
+    demos = clier_data.load_demonstrations(root, "val")
+    per_keyframe, per_instruction = [], []
+    for scene_id, keyframes in sorted(demos.items()):
+        task = tasks[scene_id]
+        start = time.perf_counter()
+        reader(task.instruction)
+        per_instruction.append(time.perf_counter() - start)
+        graph = SceneGraph(task.objects)
+        for keyframe in keyframes:
+            observation = clier_data.as_observation(keyframe)
+            start = time.perf_counter()
+            graph.update(observation)
+            result = graph.run(task.program)
+            if result.status in (Status.SUBGOAL, Status.GOAL):
+                planner(observation, sub_goal(result, observation))
+                per_keyframe.append(time.perf_counter() - start)
+        if len(per_keyframe) >= limit:
+            break
+    return {"threads": 1, "keyframes": len(per_keyframe), "median_ms_per_keyframe": 1e3 * statistics.median(per_keyframe),
+            "instructions": len(per_instruction), "median_ms_per_instruction": 1e3 * statistics.median(per_instruction)}
+
+
+def closed_loop(root: Path, folder: Path, episodes: int, workers: int, out: Path) -> dict:
+    os.environ["SHOPVRB2_CLIER_CHECKPOINT"] = str(folder.resolve())
+    figures = {}
+    for agent in ("clier", "oracle"):
+        config = EvaluationConfig(agent=agent, root=str(root), split="test", episodes=episodes)
+        target = out / f"{agent}-{episodes}"
+        if target.exists():
+            import shutil
+
+            shutil.rmtree(target)
+        run = evaluate(config, target, workers=workers)
+        summary = write_reports(run, workers, "local")
+        figures[agent] = {"episodes": len(run.results), "seconds": round(run.seconds, 1),
+                          "success": summary.overall.rate,
+                          "families": {f.family: f.rate for f in summary.families},
+                          "codes": dict(Counter(r.code for r in run.results))}
+    figures["time_ratio_clier_to_oracle"] = figures["clier"]["seconds"] / figures["oracle"]["seconds"]
+    return figures
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", type=Path, required=True)
+    parser.add_argument("--checkpoint", type=Path, default=SHIPPED)
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--parts", default="program,planner,latency,closed_loop")
+    parser.add_argument("--out", type=Path, default=Path("/tmp/clier-bench"))
+    args = parser.parse_args()
+    path = RESULTS / "clier.json"
+    results = json.loads(path.read_text()) if path.exists() else {}
+    parts = args.parts.split(",")
+    results["command"] = f"python bench/clier.py --data {args.data} --episodes {args.episodes} --workers {args.workers}"
+    results["training"] = {m: {k: read_card(args.checkpoint / m)[k] for k in ("training_seconds", "val_metrics",
+                                                                              "parameters", "command")}
+                           for m in ("program", "planner")}
+    if "program" in parts:
+        results["program"] = program_figures(args.data, args.checkpoint)
+    if "planner" in parts:
+        results["planner"] = planner_figures(args.data, args.checkpoint)
+    if "latency" in parts:
+        results["latency"] = latency_figures(args.data, args.checkpoint)
+    if "closed_loop" in parts:
+        results["closed_loop"] = closed_loop(args.data, args.checkpoint, args.episodes, args.workers, args.out)
+    RESULTS.mkdir(exist_ok=True)
+    path.write_text(json.dumps(results, indent=2) + "\n")
+    print(json.dumps({k: v for k, v in results.items() if k != "training"}, indent=2)[:6000])
+
+
+if __name__ == "__main__":
+    main()
