@@ -15,7 +15,8 @@ from shopvrb2.cli import app
 from shopvrb2.records import ActionLogEntry, EpisodeResult, Record, Scene, field_table
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
-COMMANDS = ("generate", "info", "show", "export", "import", "evaluate", "serve", "verify", "leaderboard", "doctor")
+COMMANDS = ("generate", "info", "show", "export", "import", "evaluate", "serve", "verify", "leaderboard", "doctor",
+            "train clier")
 TABLES: dict[str, type[Record]] = {"columns": Scene, "results-columns": EpisodeResult, "actions-columns": ActionLogEntry}
 
 
@@ -28,7 +29,7 @@ def cli_markdown() -> str:
     runner = CliRunner()
     parts = ["# CLI reference\n\nGenerated from the typer app by `scripts/gen_docs.py`; do not edit by hand.\n"]
     for command in COMMANDS:
-        result = runner.invoke(app, [command, "--help"], prog_name="shopvrb2",
+        result = runner.invoke(app, [*command.split(), "--help"], prog_name="shopvrb2",
                                env={"COLUMNS": "100", "NO_COLOR": "1", "TERM": "dumb"})
         text = "\n".join(line.rstrip() for line in re.sub(r"\x1b\[[0-9;]*m", "", result.output).strip().splitlines())
         parts.append(f"## shopvrb2 {command}\n\n```\n{text}\n```\n")

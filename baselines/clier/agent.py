@@ -98,6 +98,8 @@ class Planner:
 class ClierAgent:
     """CLIER's reasoning on the state track (see the module docstring)."""
 
+    grants: tuple[str, ...] = ()  # the learned configuration needs no ground truth; an ablation's instance lists its own
+
     def __init__(self, checkpoint: str | Path | None = None, gt: tuple[str, ...] | None = None) -> None:
         folder = Path(checkpoint or os.environ.get(CHECKPOINT_ENV) or SHIPPED)
         self.gt = parse_gt(os.environ.get(GT_ENV, "")) if gt is None else parse_gt(",".join(gt))

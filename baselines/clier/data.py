@@ -69,6 +69,31 @@ def program_pairs(root: Path | str, split: str) -> list[tuple[str, list[str]]]:
     return [(t.instruction, nodes_to_strings(t.program)) for t in load_tasks(root, split)]
 
 
+def resampled_pairs(root: Path | str, split: str, seed: int) -> list[tuple[str, list[str]]]:
+    """More (instruction, program tokens) pairs for the scenes of a public split: one instruction of every
+    family the scene can pose, drawn by the project's own instruction generator from the public template
+    files (as the dataset's instructions were), seeded by (seed, scene index, family)."""
+    from shopvrb2.generators.instructions import generate_instruction
+    from shopvrb2.generators.templates import builtin_templates
+    from shopvrb2.programs import graph_from_scene
+    from shopvrb2.records import Scene
+
+    root = Path(root)
+    columns = [f for f in Scene.model_fields if f not in ("image", "depth")]
+    empty = {"bytes": b"", "path": ""}
+    pairs = []
+    for path in _public([s.path for s in read_manifest(root).shards if s.split == split]):
+        for row in read_table(root / path, columns=columns).to_pylist():
+            scene = Scene.model_validate({**row, "image": empty, "depth": empty})
+            graph = graph_from_scene(scene)
+            for k, template in enumerate(builtin_templates()):
+                rng = np.random.default_rng(np.random.SeedSequence([seed, scene.index, k]))
+                instruction = generate_instruction(template, graph, rng)
+                if instruction is not None:
+                    pairs.append((instruction.text, nodes_to_strings(instruction.program)))
+    return pairs
+
+
 def load_demonstrations(root: Path | str, split: str) -> dict[str, list[Keyframe]]:
     """The public demonstration keyframes of ``split`` (without images) by scene id, in step order."""
     root = Path(root)

@@ -47,6 +47,7 @@ class TrainSettings:
     lr: float = 2e-3
     threads: int = 1
     save_every: int = 50
+    resample: bool = True  # program: add instructions re-drawn from the templates for the train scenes
 
 
 @dataclass
@@ -80,6 +81,8 @@ def program_accuracy(model: ProgramGenerator, word_vocab: Vocabulary, token_voca
 
 def _program_setup(settings: TrainSettings) -> tuple[Callable[[], torch.nn.Module], Batches, dict]:
     train = clier_data.program_pairs(settings.data, "train")
+    if settings.resample:
+        train += clier_data.resampled_pairs(settings.data, "train", settings.seed)
     val = clier_data.program_pairs(settings.data, "val")
     word_vocab = Vocabulary(w for text, _ in train for w in words(text))
     token_vocab = Vocabulary(t for _, program in train for t in program)
@@ -94,7 +97,7 @@ def _program_setup(settings: TrainSettings) -> tuple[Callable[[], torch.nn.Modul
 
     def validate(model):
         return {"val_exact_match": program_accuracy(model, word_vocab, token_vocab, val),
-                "train_exact_match": program_accuracy(model, word_vocab, token_vocab, train[:500])}
+                "train_exact_match": program_accuracy(model, word_vocab, token_vocab, train[:200])}
 
     card = {"instruction_words": word_vocab.tokens, "program_tokens": token_vocab.tokens,
             "train_examples": len(train), "val_examples": len(val)}
