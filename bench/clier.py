@@ -46,7 +46,8 @@ def program_figures(root: Path, folder: Path) -> dict:
     scenes = load_episodes(root, "test", images=False)  # the bench scores, so it may read the withheld truth
     out = {}
     for name, text_of in (("test", lambda s: s.instruction),
-                          ("test_heldout_phrasing", lambda s: rephrase(s.family, s.program, 1, s.index))):
+                          ("test_heldout_frames", lambda s: rephrase(s.family, s.program, 1, s.index, synonyms=False)),
+                          ("test_heldout_frames_and_synonyms", lambda s: rephrase(s.family, s.program, 1, s.index))):
         right, malformed, per_family = 0, 0, Counter()
         for scene in scenes:
             tokens = reader.tokens_for(text_of(scene))

@@ -72,8 +72,10 @@ def _phrase(descriptor: tuple, is_set: bool, synonyms: dict, rng: np.random.Gene
     return " ".join([*adjectives, plural(noun) if is_set else noun])
 
 
-def rephrase(family: str, program: list[ProgramNode], seed: int, index: int, path: str | None = None) -> str:
-    """A held-out wording of the task (family, program) for scene ``index``."""
+def rephrase(family: str, program: list[ProgramNode], seed: int, index: int, path: str | None = None,
+             synonyms: bool = True) -> str:
+    """A held-out wording of the task (family, program) for scene ``index``; ``synonyms=False`` keeps the
+    canonical value words (held-out frames only)."""
     data = heldout_phrasings(path)
     rng = np.random.default_rng(np.random.SeedSequence([seed, index]))
     template = next(t for t in builtin_templates(("stiffness",)) if t.family == family)
@@ -84,7 +86,8 @@ def rephrase(family: str, program: list[ProgramNode], seed: int, index: int, pat
     slots = {}
     for name, value in slots_from_program(family, program).items():
         if template.params[name] == "object":
-            slots[name] = _phrase(value, template.arity(name) == "NON_UNIQUE", data.get("synonyms", {}), rng)
+            table = data.get("synonyms", {}) if synonyms else {}
+            slots[name] = _phrase(value, template.arity(name) == "NON_UNIQUE", table, rng)
         else:
             slots[name] = value[0]
     return realise(frame, slots, rng)

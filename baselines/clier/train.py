@@ -26,7 +26,7 @@ from shopvrb2.baselines.clier import data as clier_data
 from shopvrb2.baselines.clier.checkpoint import write_module
 from shopvrb2.baselines.clier.features import ACTIONS, GOAL_FEATURES, OBJECT_FEATURES
 from shopvrb2.baselines.clier.models import ActionPlanner, ProgramGenerator
-from shopvrb2.baselines.clier.tokens import END, PAD, START, Vocabulary, words
+from shopvrb2.baselines.clier.tokens import END, PAD, START, UNK, Vocabulary, words
 from shopvrb2.errors import OutputDirError
 from shopvrb2.io.layout import atomic_write_bytes
 from shopvrb2.io.manifest import read_manifest
@@ -48,6 +48,7 @@ class TrainSettings:
     threads: int = 1
     save_every: int = 50
     resample: bool = True  # program: add instructions re-drawn from the templates for the train scenes
+    word_dropout: float = 0.1  # program: share of instruction words replaced by <UNK> in training
 
 
 @dataclass
@@ -91,6 +92,10 @@ def _program_setup(settings: TrainSettings) -> tuple[Callable[[], torch.nn.Modul
 
     def loss(model, batch):
         src, tgt = batch
+        if settings.word_dropout:  # unknown words in new phrasings: learn to read past them
+            generator = torch.Generator().manual_seed(int(src.sum()) * 7919 + settings.seed)
+            drop = (torch.rand(src.shape, generator=generator) < settings.word_dropout) & (src != 0)
+            src = src.masked_fill(drop, word_vocab.index[UNK])
         logits = model(src, tgt)
         return F.cross_entropy(logits.reshape(-1, logits.shape[-1]), tgt[:, 1:].reshape(-1),
                                ignore_index=token_vocab.index[PAD])
