@@ -61,7 +61,7 @@ def _model_for(folder: Path, card: dict) -> torch.nn.Module:
             tokens = card["program_tokens"]
             _expect(folder, "special tokens", card["instruction_words"][:4] + tokens[:4], list(SPECIALS) * 2)
             try:
-                nodes_from_strings([t for t in tokens[len(SPECIALS):]])
+                nodes_from_strings(tokens[len(SPECIALS):])
             except InvalidInputError as exc:
                 raise CheckpointError(f"{folder}: a program token the executor does not know ({exc})") from None
             _expect(folder, "vocabulary sizes", (config["n_words"], config["n_tokens"]),
@@ -99,8 +99,4 @@ def load_module(folder: Path | str, module: str) -> tuple[torch.nn.Module, dict]
 
 def vocabularies(card: dict) -> tuple[Vocabulary, Vocabulary]:
     """(instruction words, program tokens) of a program card, in the card's order."""
-    words, tokens = Vocabulary([]), Vocabulary([])
-    for vocab, listed in ((words, card["instruction_words"]), (tokens, card["program_tokens"])):
-        vocab.tokens = list(listed)
-        vocab.index = {t: i for i, t in enumerate(listed)}
-    return words, tokens
+    return Vocabulary.from_listed(card["instruction_words"]), Vocabulary.from_listed(card["program_tokens"])

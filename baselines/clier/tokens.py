@@ -22,6 +22,13 @@ class Vocabulary:
         self.tokens = list(SPECIALS) + sorted(set(tokens) - set(SPECIALS))
         self.index = {t: i for i, t in enumerate(self.tokens)}
 
+    @classmethod
+    def from_listed(cls, tokens: list[str]) -> Vocabulary:
+        """A vocabulary with exactly ``tokens`` in that order (as a checkpoint card lists them)."""
+        vocab = cls([])
+        vocab.tokens, vocab.index = list(tokens), {t: i for i, t in enumerate(tokens)}
+        return vocab
+
     def __len__(self) -> int:
         return len(self.tokens)
 
