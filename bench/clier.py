@@ -11,7 +11,7 @@ Run: ``.venv/bin/python bench/clier.py --data DIR [--checkpoint DIR] [--episodes
   features and the planner, replayed over val keyframes; and the program generator once per instruction.
   Medians over the calls.
 - ``closed_loop``: ``clier`` and ``oracle`` on the first N test episodes, one after the other in the same
-  run (same workers): success per family, outcome shares, wall time, and the share of network actions.
+  run (same workers): success per family, outcome shares, wall time (stored as ``closed_loop_N``).
 - ``training``: the training time and validation metrics written in the checkpoints' cards.
 """
 
@@ -138,7 +138,8 @@ def main() -> None:
     if "latency" in parts:
         results["latency"] = latency_figures(args.data, args.checkpoint)
     if "closed_loop" in parts:
-        results["closed_loop"] = closed_loop(args.data, args.checkpoint, args.episodes, args.workers, args.out)
+        results[f"closed_loop_{args.episodes}"] = {
+            "command": results["command"], **closed_loop(args.data, args.checkpoint, args.episodes, args.workers, args.out)}
     RESULTS.mkdir(exist_ok=True)
     path.write_text(json.dumps(results, indent=2) + "\n")
     print(json.dumps({k: v for k, v in results.items() if k != "training"}, indent=2)[:6000])
