@@ -127,7 +127,9 @@ def main() -> None:
     path = RESULTS / "clier.json"
     results = json.loads(path.read_text()) if path.exists() else {}
     parts = args.parts.split(",")
-    results["command"] = f"python bench/clier.py --data {args.data} --episodes {args.episodes} --workers {args.workers}"
+    command = f"python bench/clier.py --data {args.data} --episodes {args.episodes} --workers {args.workers}"
+    if {"program", "planner", "latency"} & set(parts):
+        results["command"] = command  # of the program, planner and latency figures
     results["training"] = {m: {k: read_card(args.checkpoint / m)[k] for k in ("training_seconds", "val_metrics",
                                                                               "parameters", "command")}
                            for m in ("program", "planner")}
@@ -139,7 +141,7 @@ def main() -> None:
         results["latency"] = latency_figures(args.data, args.checkpoint)
     if "closed_loop" in parts:
         results[f"closed_loop_{args.episodes}"] = {
-            "command": results["command"], **closed_loop(args.data, args.checkpoint, args.episodes, args.workers, args.out)}
+            "command": command, **closed_loop(args.data, args.checkpoint, args.episodes, args.workers, args.out)}
     RESULTS.mkdir(exist_ok=True)
     path.write_text(json.dumps(results, indent=2) + "\n")
     print(json.dumps({k: v for k, v in results.items() if k != "training"}, indent=2)[:6000])
