@@ -114,7 +114,11 @@ def as_observation(keyframe: Keyframe) -> Observation:
     action = keyframe.action
     last = None if action.primitive == "START" else AgentAction(kind="primitive", primitive=action.primitive,
                                                                 target=action.target, side=action.side)
-    robot = keyframe.robot.model_copy(update={"wrist_force": (0.0, 0.0, 0.0)})  # agents get no raw force
+    robot_record = Observation.model_fields["robot"].annotation
+    fields = robot_record.model_fields
+    robot = robot_record.model_validate({k: v for k, v in keyframe.robot.model_dump().items() if k in fields})
+    if "wrist_force" in fields:
+        robot = robot.model_copy(update={"wrist_force": (0.0, 0.0, 0.0)})  # the features never read a raw force
     return Observation(step=keyframe.step, track="state", sim_time=keyframe.sim_time, robot=robot, last_action=last,
                        result=None if last is None else keyframe.result, objects=keyframe.objects)
 

@@ -125,3 +125,19 @@ def test_a_program_the_executor_cannot_run_ends_as_program_error(small_dataset, 
     scene = load_episodes(small_dataset, "train", images=False)[0]
     result, _ = run_episode(sim, scene, InProcessAgent(agent), track="state", seed=1, dataset_root="")
     assert result.code == "program_error"
+
+
+def test_planner_features_come_from_the_observation_alone(small_dataset):
+    """Training features are built from the Observation an agent would have received: a raw wrist force
+    (which issue-13 removes from what agents get) changes nothing, a flag the agent sees does."""
+    from shopvrb2.baselines.clier.features import encode
+    from shopvrb2.baselines.clier.graph import SubGoal
+
+    keyframe = next(iter(clier_data.load_demonstrations(small_dataset, "train").values()))[2]
+    observation = clier_data.as_observation(keyframe)
+    goal = SubGoal("measure_weight", 0, members=(0,))
+    forced = observation.model_copy(update={"robot": observation.robot.model_copy(update={"wrist_force": (1.0, 2.0, 30.0)})})
+    assert all((a == b).all() for a, b in zip(encode(observation, goal), encode(forced, goal), strict=True))
+    flipped = observation.objects[0].model_copy(update={"raised": not observation.objects[0].raised})
+    changed = observation.model_copy(update={"objects": [flipped, *observation.objects[1:]]})
+    assert not (encode(observation, goal)[1] == encode(changed, goal)[1]).all()
