@@ -40,6 +40,7 @@ class Task:
 
 def fingerprint(root: Path | str) -> str:
     """sha256 of the dataset's manifest (which shards, with their hashes)."""
+    read_manifest(Path(root))  # a missing or malformed manifest is one clear line
     return sha256_file(Path(root) / "manifest.json")
 
 

@@ -87,6 +87,16 @@ def test_cli_refuses_a_bad_checkpoint_in_one_line(small_dataset, tmp_path):
     assert proc.returncode == 2 and "no card.json" in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
 
 
+@pytest.mark.parametrize("args, words", [
+    (["--data", "/nonexistent"], "no manifest.json"),
+    (["--module", "foo"], "use program, planner or all"),
+])
+def test_cli_train_bad_input_is_one_line_and_exit_2(small_dataset, tmp_path, args, words):
+    argv = [*CLI, "train", "clier", "--data", str(small_dataset), "--out", str(tmp_path / "ckpt"), *args]
+    proc = subprocess.run(argv, capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 2 and words in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
+
+
 def test_the_program_data_never_reads_private_files(small_dataset):
     with pytest.raises(InvalidInputError, match="withheld"):
         clier_data.program_pairs(small_dataset, "test")
