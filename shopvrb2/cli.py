@@ -269,6 +269,10 @@ def evaluate(
     gt: Annotated[str, typer.Option(help="clier only: ablations with ground truth: program, or program,planner (unranked).")] = "",
 ) -> None:
     """Run an agent closed-loop on a split; print the success and failure-type tables; write a submission."""
+    if (checkpoint or gt) and agent != "clier":
+        from shopvrb2.errors import InvalidInputError
+
+        raise InvalidInputError(f"--checkpoint and --gt are options of the clier agent, not of {agent!r}")
     if agent == "clier":
         from shopvrb2.baselines.clier.command import configure_evaluation
 
