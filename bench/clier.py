@@ -5,7 +5,8 @@ Run: ``.venv/bin/python bench/clier.py --data DIR [--checkpoint DIR] [--episodes
 ``bench/results/clier.json`` and prints a summary.
 
 - ``program``: exact match of the greedy program on every test-split instruction, and on the same scenes
-  re-worded with the held-out phrasings (:mod:`shopvrb2.generators.phrasings`); malformed outputs counted.
+  re-worded with the held-out phrasings (:mod:`shopvrb2.generators.phrasings`); malformed outputs counted
+  (stored as ``program_DATANAME``).
 - ``planner``: next-action accuracy (action and target) on the val split's demonstration keyframes.
 - ``latency``: reasoning per keyframe on one core (``torch.set_num_threads(1)``): scene graph, executor,
   features and the planner, replayed over val keyframes; and the program generator once per instruction.
@@ -128,13 +129,13 @@ def main() -> None:
     results = json.loads(path.read_text()) if path.exists() else {}
     parts = args.parts.split(",")
     command = f"python bench/clier.py --data {args.data} --episodes {args.episodes} --workers {args.workers}"
-    if {"program", "planner", "latency"} & set(parts):
-        results["command"] = command  # of the program, planner and latency figures
+    if {"planner", "latency"} & set(parts):
+        results["command"] = command  # of the planner and latency figures
     results["training"] = {m: {k: read_card(args.checkpoint / m)[k] for k in ("training_seconds", "val_metrics",
                                                                               "parameters", "command")}
                            for m in ("program", "planner")}
     if "program" in parts:
-        results["program"] = program_figures(args.data, args.checkpoint)
+        results[f"program_{args.data.name}"] = {"command": command, **program_figures(args.data, args.checkpoint)}
     if "planner" in parts:
         results["planner"] = planner_figures(args.data, args.checkpoint)
     if "latency" in parts:
