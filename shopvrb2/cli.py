@@ -296,8 +296,20 @@ def evaluate(
     name: Annotated[str, typer.Option("--name", help="The entry's name on the leaderboard (default: the agent).")] = "",
     sandbox: Annotated[bool, typer.Option(help="Confine the agent's process with Landlock so it cannot read the dataset or the results (where the kernel allows).")] = True,
     sign_key: Annotated[Path | None, typer.Option(help="The organiser's Ed25519 private key ('shopvrb2 keygen'): sign the results.")] = None,
+    checkpoint: Annotated[Path | None, typer.Option(help="clier only: a checkpoint folder from 'shopvrb2 train clier' (default: the shipped one).")] = None,
+    gt: Annotated[str, typer.Option(help="clier only: ablations with ground truth: program, or program,planner; opens those grants (unranked).")] = "",
 ) -> None:
     """Run an agent closed-loop on a split; print the success and failure-type tables; write a submission."""
+    if (checkpoint or gt) and agent != "clier":
+        from shopvrb2.errors import InvalidInputError
+
+        raise InvalidInputError(f"--checkpoint and --gt are options of the clier agent, not of {agent!r}")
+    if agent == "clier":
+        from shopvrb2.baselines.clier.command import configure_evaluation
+
+        note, gt_grants = configure_evaluation(checkpoint, gt)
+        agent_version = " ".join(filter(None, [agent_version, note]))
+        grant = ",".join(filter(None, [grant, *gt_grants]))
     from shopvrb2.evaluator.evaluate import EvaluationConfig, write_reports
     from shopvrb2.evaluator.evaluate import evaluate as run
     from shopvrb2.evaluator.report import print_tables
@@ -446,6 +458,15 @@ def leaderboard(
     page = render_leaderboard(entries, out)
     console.print(f"{len(entries)} submissions ({sum(e.verified for e in entries)} verified, "
                   f"{sum(e.ranked for e in entries)} ranked) → {page}")
+
+
+def _add_train_commands() -> None:
+    from shopvrb2.baselines.clier.command import train_app
+
+    app.add_typer(train_app, name="train")
+
+
+_add_train_commands()
 
 
 def _one_line(exc: BaseException) -> str:

@@ -1,0 +1,140 @@
+"""The CLIER agent (state track): instruction → program (seq2seq), its own scene graph and the project's
+executor for the next sub-goal, and the transformer planner for the next primitive, one per keyframe.
+
+It receives only ``EpisodeInfo`` and ``Observation``. Sub-goal completion comes from its own graph: a
+measurement is done when the observation carries the measured value, and the final goal when the planner
+says ``done``. Every action is the network's choice (there are no hand-written overrides); the counts of
+each decision are kept in ``stats``.
+
+Ablations (the paper's Table III) go through the evaluator's named grants (``shopvrb2 evaluate clier --gt
+program`` opens the ``program`` grant): with the ``program`` grant the ground-truth program in
+``EpisodeInfo.granted`` replaces the seq2seq, with ``planner`` too the oracle's planner replaces the
+transformer. The run's metadata records the grants, and such runs are never ranked.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import Counter
+from functools import cached_property
+from pathlib import Path
+
+import torch
+
+from shopvrb2.baselines.clier.checkpoint import SHIPPED, load_module, vocabularies
+from shopvrb2.baselines.clier.features import ACTIONS, TARGETED, encode
+from shopvrb2.baselines.clier.graph import SceneGraph, sub_goal
+from shopvrb2.baselines.clier.tokens import END, START, words
+from shopvrb2.errors import InvalidInputError
+from shopvrb2.evaluator.protocol import answer, done, give_up, primitive
+from shopvrb2.generators import oracle
+from shopvrb2.programs import ProgramNode, Status, nodes_from_strings
+from shopvrb2.records import AgentAction, EpisodeInfo, Observation
+
+CHECKPOINT_ENV = "SHOPVRB2_CLIER_CHECKPOINT"
+GT_PARTS = ("program", "planner")
+
+
+def granted_program(episode: EpisodeInfo) -> list[ProgramNode] | None:
+    """The ground-truth program when the evaluator opened the ``program`` grant, else None."""
+    granted = episode.granted
+    return list(granted.program) if granted is not None and "program" in granted.grants else None
+
+
+def planner_granted(episode: EpisodeInfo) -> bool:
+    """Whether the evaluator opened the ``planner`` grant (the oracle's planner replaces the transformer)."""
+    return episode.granted is not None and "planner" in episode.granted.grants
+
+
+def parse_gt(text: str) -> tuple[str, ...]:
+    """``"program,planner"`` → ("program", "planner"); the planner ablation implies the program's."""
+    parts = tuple(p.strip() for p in text.split(",") if p.strip())
+    unknown = [p for p in parts if p not in GT_PARTS]
+    if unknown:
+        raise InvalidInputError(f"--gt {text!r}: unknown part {unknown[0]!r}; use program, planner or program,planner")
+    return ("program", "planner") if "planner" in parts else parts
+
+
+class ProgramReader:
+    """The trained seq2seq: instruction → program nodes (None when the output is not a valid program)."""
+
+    def __init__(self, folder: Path) -> None:
+        self.model, self.card = load_module(folder, "program")
+        self.words, self.tokens = vocabularies(self.card)
+
+    def tokens_for(self, instruction: str) -> list[str]:
+        ids = torch.tensor([self.words.encode(words(instruction))], dtype=torch.long)
+        return self.tokens.decode(self.model.greedy(ids, self.tokens.index[START], self.tokens.index[END])[0])
+
+    def __call__(self, instruction: str) -> list[ProgramNode] | None:
+        try:
+            return nodes_from_strings(self.tokens_for(instruction))
+        except InvalidInputError:
+            return None
+
+
+class Planner:
+    """The trained transformer: (observation, sub-goal) → the next action."""
+
+    def __init__(self, folder: Path) -> None:
+        self.model, self.card = load_module(folder, "planner")
+
+    def __call__(self, observation: Observation, goal) -> AgentAction:
+        g, o, m = encode(observation, goal)
+        with torch.no_grad():
+            action, target = self.model(torch.from_numpy(g)[None], torch.from_numpy(o)[None], torch.from_numpy(m)[None])
+        name = ACTIONS[int(action.argmax())]
+        if name == "done":
+            return done()
+        if name == "move_side":
+            return primitive("move", side=goal.side)
+        return primitive(name, int(target.argmax()) if name in TARGETED else -1)
+
+
+class ClierAgent:
+    """CLIER's reasoning on the state track (see the module docstring)."""
+
+    grants: tuple[str, ...] = ()  # the learned configuration needs no ground truth; --gt opens grants for ablations
+
+    def __init__(self, checkpoint: str | Path | None = None) -> None:
+        self.folder = Path(checkpoint or os.environ.get(CHECKPOINT_ENV) or SHIPPED)
+        self.stats: Counter = Counter()
+
+    @cached_property
+    def reader(self) -> ProgramReader:
+        return ProgramReader(self.folder / "program")
+
+    @cached_property
+    def planner(self) -> Planner:
+        return Planner(self.folder / "planner")
+
+    def reset(self, episode: EpisodeInfo) -> None:
+        if episode.track != "state":
+            raise ValueError("this CLIER agent runs on the state track (part 2 adds perception)")
+        torch.set_num_threads(1)
+        self.graph = SceneGraph(episode.objects)
+        granted = granted_program(episode)
+        self.program = granted if granted is not None else self.reader(episode.instruction)
+        self.oracle_planner = planner_granted(episode)
+
+    def act(self, observation: Observation) -> AgentAction:
+        if self.program is None:
+            return give_up("program_error")
+        self.graph.update(observation)
+        result = self.graph.run(self.program)
+        if result.status == Status.FAILURE:
+            return give_up("program_error")
+        if result.status == Status.ANSWER:
+            return answer(*result.answer)
+        if self.oracle_planner:
+            self.stats["oracle_planner"] += 1
+            action = oracle.next_action(oracle_view(observation), result)
+            return done() if action is None else primitive(action.primitive, action.target, action.side)
+        self.stats["network"] += 1
+        return self.planner(observation, sub_goal(result, observation))
+
+
+def oracle_view(observation: Observation):
+    from shopvrb2.baselines.oracle import ObservedScene
+
+    return ObservedScene(observation)
