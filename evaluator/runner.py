@@ -33,7 +33,7 @@ from shopvrb2.records import (
     TargetEstimate,
     VisibleObject,
 )
-from shopvrb2.sim.checks import answer_correct, goal_achieved
+from shopvrb2.sim.checks import answer_correct, answer_quantity, goal_achieved
 from shopvrb2.sim.primitives import execute
 from shopvrb2.sim.simulation import PoseEstimate, Simulation
 
@@ -179,7 +179,7 @@ def _finish(scene: Scene, action: AgentAction, sim: Simulation) -> tuple[ExitCod
     if action.kind == "answer":
         if not query:
             return ExitCode.TASK_FAILURE, "answered an action task"
-        ok = answer_correct(action.values, scene.answer)
+        ok = answer_correct(action.values, scene.answer, answer_quantity(scene.program))
         return (ExitCode.CORRECT_ANSWER if ok else ExitCode.INCORRECT_ANSWER), f"answer {action.values}, truth {scene.answer}"
     if query:
         return ExitCode.INCORRECT_ANSWER, "said done on a query without answering"

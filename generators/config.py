@@ -23,7 +23,10 @@ class SceneSettings(BaseModel):
     x_range: tuple[float, float] = (0.30, 0.70)
     y_range: tuple[float, float] = (-0.30, 0.30)
     margin: float = Field(0.045, ge=0.0, description="minimum gap between object footprints, metres")
-    min_weight_gap: float = Field(0.05, ge=0.0, lt=0.5, description="minimum relative weight difference in a scene")
+    weight_profile: Literal["default", "muble"] = Field(
+        "default", description="hidden properties: 'default' (per-object contents, wall, density and soft/firm "
+                               "variants; shopvrb2.catalog.hidden) or 'muble' (the original nominal × scale × (1 ± jitter))")
+    min_weight_gap: float = Field(0.05, ge=0.0, lt=0.5, description="minimum relative weight difference in a scene ('muble' profile; the default profile keeps weights two sensor tolerances apart)")
     weight_jitter: float = Field(0.05, ge=0.0, lt=0.5, description="weights are nominal × scale × (1 ± jitter)")
     stiffness_jitter: float = Field(0.2, ge=0.0, lt=0.9, description="stiffness = material nominal × (1 ± jitter)")
     min_pixels: int = Field(50, ge=1, description="every object must cover at least this many pixels")

@@ -20,7 +20,7 @@ from shopvrb2.generators.scenes import depth_millimetres, encode_jpeg, encode_pn
 from shopvrb2.programs import Status, execute
 from shopvrb2.records import Action, EncodedImage, Keyframe, PrimitiveResult, Scene
 from shopvrb2.render import SceneRenderer
-from shopvrb2.sim.checks import answer_correct, goal_achieved
+from shopvrb2.sim.checks import answer_correct, answer_quantity, goal_achieved
 from shopvrb2.sim.primitives import execute as run_primitive
 from shopvrb2.sim.simulation import Simulation
 
@@ -113,7 +113,7 @@ def demonstrate(sim: Simulation, scene: Scene, seed: int, camera: KeyframeCamera
             break
         if result.status == Status.ANSWER:
             demo.answer = list(result.answer)
-            demo.outcome = "correct_answer" if answer_correct(result.answer, scene.answer) else "incorrect_answer"
+            demo.outcome = "correct_answer" if answer_correct(result.answer, scene.answer, answer_quantity(scene.program)) else "incorrect_answer"
             break
         action = oracle.next_action(sim, result)
         if action is None:

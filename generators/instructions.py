@@ -96,8 +96,12 @@ def _well_posed(template: Template, binding: dict, result: ExecutionResult, grap
     return True
 
 
-def valid_bindings(template: Template, graph: list[GraphObject]) -> list[tuple[dict, ExecutionResult]]:
-    """Every binding of ``template`` on ``graph`` whose program runs to a well-posed task, in a fixed order."""
+def valid_bindings(template: Template, graph: list[GraphObject], priors: list | None = None,
+                   ) -> list[tuple[dict, ExecutionResult]]:
+    """Every binding of ``template`` on ``graph`` whose program runs to a well-posed task, in a fixed order;
+    with ``priors`` (:mod:`shopvrb2.generators.balance`), only those whose answer appearance does not decide."""
+    from shopvrb2.generators.balance import appearance_decides
+
     options: list[list] = []
     for param, kind in template.params.items():
         options.append(_object_candidates(template, param, graph) if kind == "object" else list(PARAM_VALUES[kind]))
@@ -108,7 +112,7 @@ def valid_bindings(template: Template, graph: list[GraphObject]) -> list[tuple[d
         if len(set(singles)) != len(singles):
             continue
         result = execute(build_program(template, binding), graph)
-        if _well_posed(template, binding, result, graph):
+        if _well_posed(template, binding, result, graph) and not (priors and appearance_decides(result, priors)):
             found.append((binding, result))
     return found
 
@@ -124,10 +128,11 @@ def _slots(template: Template, binding: dict, rng: np.random.Generator) -> dict[
     return slots
 
 
-def generate_instruction(template: Template, graph: list[GraphObject], rng: np.random.Generator) -> Instruction | None:
+def generate_instruction(template: Template, graph: list[GraphObject], rng: np.random.Generator,
+                         priors: list | None = None) -> Instruction | None:
     """One instruction of ``template`` for the ground-truth ``graph``, or None if the family cannot be
     instantiated on it (the scene generator then samples another object set)."""
-    candidates = valid_bindings(template, graph)
+    candidates = valid_bindings(template, graph, priors)
     if not candidates:
         return None
     binding, result = candidates[int(rng.integers(len(candidates)))]

@@ -226,7 +226,7 @@ def _finish(out: Path, config: GenerateConfig, tasks: list[ShardTask]) -> None:
                           first_index=t.start, sha256=sha256_file(path))
 
     manifest = Manifest(shopvrb2_version=shopvrb2.__version__, dataset=config.dataset, seed=config.seed,
-                        settings=config.recorded(), counts=split_counts(config.scenes, config.split_ratios),
+                        weight_profile=config.scene.weight_profile, settings=config.recorded(), counts=split_counts(config.scenes, config.split_ratios),
                         shards=[entry(t, t.path) for t in tasks],
                         sequence_shards=[entry(t, t.sequence_path) for t in tasks if t.sequence_path is not None],
                         private_shards=[entry(t, t.private_path) for t in tasks if t.private_path is not None])

@@ -11,8 +11,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from shopvrb2.catalog import MATERIALS, PALETTE, PALETTE_COLOUR, ObjectSet, ObjectSpec
+from shopvrb2.catalog.hidden import draw_hidden
 from shopvrb2.generators.config import SceneSettings
+from shopvrb2.sim.sensors import weight_tolerance_g
 from shopvrb2.world.assembly import TABLE_CENTER_X, TABLE_SIZE, World
+from shopvrb2.world.staging import applied_stiffness
 
 ROBOT_BASE_RADIUS = 0.12  # keep-out disc around the robot base (link0 radius ≈ 0.1 m)
 TABLE_EDGE = 0.02  # footprints stay this far inside the table edge
@@ -29,11 +32,13 @@ class ObjectDraw:
     material: str
     colour: str
     weight_g: float
-    stiffness: float  # N/m
+    stiffness: float  # N/m, the contact spring the simulator applies
+    fill: float = 0.0  # a closed container's hidden fill fraction (default profile)
 
 
-def _with_hidden(draw: ObjectDraw, weight_g: float, stiffness: float) -> ObjectDraw:
-    return ObjectDraw(draw.spec, draw.slot, draw.size, draw.scale_factor, draw.material, draw.colour, weight_g, stiffness)
+def _with_hidden(draw: ObjectDraw, weight_g: float, stiffness: float, fill: float = 0.0) -> ObjectDraw:
+    return ObjectDraw(draw.spec, draw.slot, draw.size, draw.scale_factor, draw.material, draw.colour, weight_g,
+                      stiffness, fill)
 
 
 def sample_objects(object_set: ObjectSet, world: World, count: int, rng: np.random.Generator) -> list[ObjectDraw]:
@@ -66,7 +71,10 @@ def sample_hidden_properties(draws: list[ObjectDraw], settings: SceneSettings, r
     stiffness = the material's × (1 ± ``stiffness_jitter``).
 
     Returns None when some object finds no admissible weight in 100 draws (the caller re-samples the scene).
+    This is the ``muble`` profile; the default profile is :func:`sample_hidden_model`.
     """
+    if settings.weight_profile == "default":
+        return sample_hidden_model(draws, rng)
     weights: list[float] = []
     for draw in draws:
         nominal = draw.spec.weight_g * draw.scale_factor
@@ -80,6 +88,26 @@ def sample_hidden_properties(draws: list[ObjectDraw], settings: SceneSettings, r
     stiffness = [round(MATERIALS[d.material].stiffness * (1 + rng.uniform(-settings.stiffness_jitter, settings.stiffness_jitter)), 1)
                  for d in draws]
     return [_with_hidden(d, w, k) for d, w, k in zip(draws, weights, stiffness, strict=True)]
+
+
+def sample_hidden_model(draws: list[ObjectDraw], rng: np.random.Generator) -> list[ObjectDraw] | None:
+    """The default profile (:mod:`shopvrb2.catalog.hidden`): each object's weight, fill and stiffness drawn
+    from its hidden cause, weights pairwise at least two sensor tolerances apart (so a scale decides every
+    comparison), stiffness the spring the simulator applies at that mass. None after 100 draws of one object.
+    """
+    out: list[ObjectDraw] = []
+    for draw in draws:
+        nominal = draw.spec.weight_g * draw.scale_factor
+        for _ in range(100):
+            hidden = draw_hidden(draw.spec.hidden_cause, nominal, MATERIALS[draw.material].stiffness, rng)
+            w = hidden.weight_g
+            if all(abs(w - o.weight_g) >= weight_tolerance_g(w) + weight_tolerance_g(o.weight_g) for o in out):
+                k = round(applied_stiffness(hidden.stiffness, w / 1000.0), 1)
+                out.append(_with_hidden(draw, w, k, hidden.fill))
+                break
+        else:
+            return None
+    return out
 
 
 def footprint(local_min: np.ndarray, local_max: np.ndarray, x: float, y: float, yaw: float, grow: float) -> np.ndarray:

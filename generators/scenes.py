@@ -16,6 +16,7 @@ from pycocotools import mask as mask_utils
 
 from shopvrb2.catalog import rgba
 from shopvrb2.errors import PlacementError
+from shopvrb2.generators.balance import prior_of
 from shopvrb2.generators.config import SceneSettings
 from shopvrb2.generators.instructions import Instruction, generate_instruction, valid_bindings
 from shopvrb2.generators.sampling import ObjectDraw, place, sample_hidden_properties, sample_objects
@@ -109,7 +110,7 @@ class SceneGenerator:
             if template is not None:
                 settled = [replace(o, y=float(object_pose(self.world, self.data, d.slot)[0][1]))
                            for o, d in zip(_graph_of(draws), draws, strict=True)]
-                instruction = generate_instruction(template, settled, rng)
+                instruction = generate_instruction(template, settled, rng, self._priors(draws))
                 if instruction is None:  # a table-part family that the settled layout cannot pose
                     draws, resamples = None, resamples + 1
                     continue
@@ -130,7 +131,7 @@ class SceneGenerator:
             draws = sample_hidden_properties(sample_objects(self.world.object_set, self.world, count, rng), self.settings, rng)
             if draws is None:
                 continue
-            if template is None or template.uses_table_part or valid_bindings(template, _graph_of(draws)):
+            if template is None or template.uses_table_part or valid_bindings(template, _graph_of(draws), self._priors(draws)):
                 return draws, rejected
         what = f"family {template.family!r} could not be posed on" if template else "no admissible weights for"
         raise PlacementError(
@@ -138,9 +139,15 @@ class SceneGenerator:
             "check the template's constraints against the catalog's flags, or lower --min-weight-gap"
         )
 
+    def _priors(self, draws: list[ObjectDraw]) -> list | None:
+        """Appearance priors for answer balancing (default profile; None: the original MuBlE rule)."""
+        if self.settings.weight_profile != "default":
+            return None
+        return [prior_of(d.spec.hidden_cause, d.spec.weight_g * d.scale_factor, d.material, i) for i, d in enumerate(draws)]
+
     def _settle(self, draws: list[ObjectDraw], poses) -> bool:
         staged = [
-            StagedObject(d.slot, d.material, d.colour, d.weight_g / 1000.0, (x, y, 0.0005), yaw)
+            StagedObject(d.slot, d.material, d.colour, d.weight_g / 1000.0, (x, y, 0.0005), yaw, fill=d.fill)
             for d, (x, y, yaw) in zip(draws, poses, strict=True)
         ]
         stage(self.world, self.data, staged)
@@ -205,7 +212,7 @@ class SceneGenerator:
             objects.append(SceneObject(
                 index=i, model=d.spec.key, name=d.spec.name, shape=d.spec.shape, size=d.size,
                 scale_factor=d.scale_factor, material=d.material, colour=d.colour, rgba=rgba(d.colour, d.material),
-                weight_g=d.weight_g, stiffness=d.stiffness, movability=d.spec.movability,
+                weight_g=d.weight_g, stiffness=d.stiffness, fill=d.fill, movability=d.spec.movability,
                 stackable=d.spec.flag("stackable"), stack_base=d.spec.flag("stack_base"),
                 pickupable=d.spec.flag("pickupable"), position=_vec(pos), orientation=_vec(quat), yaw_deg=round(yaw, 4),
                 bbox=_vec(bbox), aabb_min=_vec(lo), aabb_max=_vec(hi),

@@ -50,6 +50,14 @@ def _workers(workers: int | None) -> int:
     return (os.cpu_count() or 1) if workers is None else workers
 
 
+def _weight_profile(value: str) -> str:
+    from shopvrb2.catalog.hidden import WEIGHT_PROFILES
+
+    if value not in WEIGHT_PROFILES:
+        raise typer.BadParameter(f"unknown profile {value!r}; use one of {', '.join(WEIGHT_PROFILES)}")
+    return value
+
+
 def _parse_resolution(text: str) -> tuple[int, int]:
     try:
         width, height = (int(v) for v in text.lower().split("x"))
@@ -95,6 +103,7 @@ def generate(
     families: Annotated[str, typer.Option(help="Task families: all (the 10 of Table I), +stiffness (adds the stiffness extension), or a comma list of names.")] = "all",
     sequences: Annotated[bool, typer.Option(help="Run the oracle on every scene and write its demonstration keyframes (sequences/).")] = True,
     keyframe_format: Annotated[str, typer.Option(help="Keyframe RGB encoding: jpeg (quality 95) or png (lossless; slower, 4x the bytes). Depth is always 16-bit PNG.")] = "jpeg",
+    weights: Annotated[str, typer.Option("--weights", help="Hidden-property profile: default (contents, wall and density variation, soft/firm variants; tasks balanced against appearance) or muble (the original SHOP-VRB2 rule, for comparison with the paper).")] = "default",
 ) -> None:
     """Generate scenes (sample, place, settle in MuJoCo, render RGB-D + masks) into Parquet splits."""
     from shopvrb2.catalog import OBJECT_SETS
@@ -106,7 +115,8 @@ def generate(
     config = GenerateConfig(
         dataset=dataset, scenes=DEFAULT_SCENES[dataset] if scenes is None else scenes, seed=seed,
         split_ratios=_parse_ratios(split_ratios) if split_ratios else DEFAULT_SPLIT_RATIOS[dataset],
-        shard_size=shard_size, families=families, scene=SceneSettings(width=width, height=height), sequences=sequences,
+        shard_size=shard_size, families=families, sequences=sequences,
+        scene=SceneSettings(width=width, height=height, weight_profile=_weight_profile(weights)),
         keyframe_format=keyframe_format,
     )
     n_workers = _workers(workers)

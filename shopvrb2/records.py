@@ -63,6 +63,7 @@ class SceneObject(Record):
     rgba: tuple[float, float, float, float]
     weight_g: float = Field(description="ground-truth weight in grams (hidden from agents)")
     stiffness: float = Field(description="ground-truth contact stiffness in N/m (hidden from agents)")
+    fill: float = Field(0.0, description="hidden fill fraction of a closed container (0-1; sets its mass, centre of mass and inertia); 0 for other objects (hidden from agents)")
     movability: str
     stackable: bool
     stack_base: bool

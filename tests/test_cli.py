@@ -23,6 +23,7 @@ def test_importing_shopvrb2_prints_nothing():
     (["generate", "--resolution", "big"], "WIDTHxHEIGHT"),
     (["generate", "--split-ratios", "1:1"], "TRAIN:VAL:TEST"),
     (["info", "/nonexistent/folder"], "no manifest.json"),
+    (["generate", "--weights", "heavy"], "unknown profile 'heavy'; use one of default, muble"),
 ])
 def test_bad_input_is_one_line_and_exit_code_2(args, message):
     out = run(*args)
@@ -41,6 +42,14 @@ def test_an_output_folder_with_other_files_is_refused_and_left_alone(tmp_path):
 def test_a_rerun_with_other_settings_is_refused(small_dataset):
     out = run("generate", "--scenes", "12", "--shard-size", "4", "--seed", "8", "--out", str(small_dataset))
     assert out.returncode == 2 and "seed" in out.stderr and "differ" in out.stderr
+
+
+def test_the_manifest_and_the_card_record_the_weight_profile(small_dataset):
+    import json
+
+    manifest = json.loads((small_dataset / "manifest.json").read_text())
+    assert manifest["weight_profile"] == manifest["settings"]["scene"]["weight_profile"] == "default"
+    assert "weight profile `default`" in (small_dataset / "README.md").read_text()
 
 
 def test_info_and_show(small_dataset, tmp_path):

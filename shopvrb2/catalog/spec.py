@@ -59,6 +59,7 @@ class ObjectSpec(BaseModel):
     alternative: Appearance | None = None
     sizes: tuple[str, ...] = Field(min_length=1, max_length=2)
     movability: Literal["portable", "movable"] = "portable"
+    hidden: Literal["contents", "wall", "density"] | None = None  # None: from the shape (catalog/hidden.py)
 
     @field_validator("sizes")
     @classmethod
@@ -79,6 +80,13 @@ class ObjectSpec(BaseModel):
 
     def flag(self, name: str) -> bool:
         return name in self.flags
+
+    @property
+    def hidden_cause(self) -> str:
+        """Why this model's weight varies unseen: ``contents``, ``wall`` or ``density``."""
+        from shopvrb2.catalog.hidden import cause_of
+
+        return self.hidden or cause_of(self.geometry["fn"], self.name)
 
 
 class ObjectSet(BaseModel):

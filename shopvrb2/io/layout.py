@@ -21,7 +21,7 @@ from pathlib import Path
 
 from shopvrb2.errors import OutputDirError
 
-FORMAT_VERSION = "1.0"
+FORMAT_VERSION = "1.1"
 CARD_PATH = "README.md"
 MANIFEST_PATH = "manifest.json"
 JOB_PATH = ".shopvrb2-job.json"

@@ -28,6 +28,7 @@ class Manifest(BaseModel):
     shopvrb2_version: str
     dataset: str
     seed: int
+    weight_profile: str = "default"  # hidden properties: 'default' or 'muble' (shopvrb2.catalog.hidden)
     settings: dict
     counts: dict[str, int]
     shards: list[ShardEntry]

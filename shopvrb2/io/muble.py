@@ -57,6 +57,7 @@ class _ObjExtra(_Loose):
     aabb_max: Vec3
     visible_pixels: int
     pixel_coords: Vec3
+    fill: float = 0.0
 
 
 class _Obj(_Loose):
@@ -165,7 +166,7 @@ def _object_to_muble(o: SceneObject) -> dict:
         "stackable": o.stackable, "stack_base": o.stack_base, "pickupable": o.pickupable, "mask": _mask_dict(o.mask),
         "shopvrb2": {"index": o.index, "rgba": list(o.rgba), "stiffness": o.stiffness, "yaw_deg": o.yaw_deg,
                      "aabb_min": list(o.aabb_min), "aabb_max": list(o.aabb_max), "visible_pixels": o.visible_pixels,
-                     "pixel_coords": list(o.pixel_coords)},
+                     "pixel_coords": list(o.pixel_coords), "fill": o.fill},
     }
 
 
@@ -248,7 +249,7 @@ def _to_object(i: int, o: _Obj, where: str) -> SceneObject:
         movability=o.movability, stackable=o.stackable, stack_base=o.stack_base, pickupable=o.pickupable,
         position=o.coords, orientation=o.orientation, yaw_deg=x.yaw_deg, bbox=(o.bbox.x, o.bbox.y, o.bbox.z),
         aabb_min=x.aabb_min, aabb_max=x.aabb_max, pixel_coords=x.pixel_coords, visible_pixels=x.visible_pixels,
-        mask=o.mask,
+        mask=o.mask, fill=x.fill,
     )
 
 

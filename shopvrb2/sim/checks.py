@@ -3,17 +3,21 @@
 Stricter than MuBlE where it was weak: pick-up = the target is held *and* lifted off its support; move =
 every target released, at rest and on the named half (sign of y); stack = each object touches the one
 below it from above and is not held, still true after a further second of simulated time; answers count
-when every value is within ``ANSWER_TOLERANCE`` of the truth.
+when every value is within the sensor's tolerance of the truth: a weight within
+:func:`~shopvrb2.sim.sensors.weight_tolerance_g` (3 σ of the default wrist scale plus its simulated bias,
+about 6 g at 100 g and 3.3 % at 500 g), a stiffness within ``STIFFNESS_TOLERANCE`` (relative).
 """
 
 from __future__ import annotations
 
+from shopvrb2.records import ProgramNode
 from shopvrb2.sim.robot import CONTROL_HZ
+from shopvrb2.sim.sensors import weight_tolerance_g
 from shopvrb2.sim.simulation import Simulation
 
 REST_SPEED = 0.01  # m/s
 STABLE_SECONDS = 1.0
-ANSWER_TOLERANCE = (10.0, 0.10)  # grams or relative, whichever is larger (the paper's real scale: ±10 %)
+STIFFNESS_TOLERANCE = 0.15  # relative: the calibrated squeeze's accuracy
 
 
 def on_side(sim: Simulation, i: int, side: str) -> bool:
@@ -43,9 +47,18 @@ def goal_achieved(sim: Simulation, goal: str, target: list[int]) -> bool:
     return goal_holds(sim, goal, target)
 
 
-def answer_correct(measured: list[float], truth: list[float]) -> bool:
+def answer_quantity(program: list[ProgramNode]) -> str:
+    """'stiffness' for a stiffness query, else 'weight'."""
+    return "stiffness" if program and program[-1].type == "query_stiffness" else "weight"
+
+
+def answer_tolerance(truth: float, quantity: str = "weight") -> float:
+    """How far an answer may be from ``truth`` (grams, or N/m for a stiffness)."""
+    return STIFFNESS_TOLERANCE * abs(truth) if quantity == "stiffness" else weight_tolerance_g(abs(truth))
+
+
+def answer_correct(measured: list[float], truth: list[float], quantity: str = "weight") -> bool:
     """Every value within the tolerance of the ground truth, in order."""
     if len(measured) != len(truth):
         return False
-    absolute, relative = ANSWER_TOLERANCE
-    return all(abs(m - t) <= max(absolute, relative * abs(t)) for m, t in zip(measured, truth, strict=True))
+    return all(abs(m - t) <= answer_tolerance(t, quantity) for m, t in zip(measured, truth, strict=True))

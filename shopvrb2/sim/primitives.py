@@ -20,7 +20,7 @@ import numpy as np
 from shopvrb2.records import Action, PrimitiveResult
 from shopvrb2.sim.grasp import HAND_BOTTOM, box_distances, hand_outline, plan_grasp
 from shopvrb2.sim.robot import CONTROL_HZ, gripper_down
-from shopvrb2.sim.sensors import stiffness_from_squeeze
+from shopvrb2.sim.sensors import READING_SECONDS, stiffness_from_squeeze
 from shopvrb2.sim.simulation import FINGER_1, FINGER_2, ROBOT, Simulation
 from shopvrb2.world.assembly import TABLE_CENTER_X, TABLE_SIZE
 
@@ -42,7 +42,7 @@ EMPTY_ZONE_HEIGHT = 0.20
 MIN_SPOT_CLEARANCE = 0.008
 FLAT_SUPPORT_HEIGHT = 0.035  # m: lower stack bases count as table surface for a free spot
 FLAT_SUPPORT_MARGIN = 0.015  # m: a footprint put on a flat support stays this far inside its outline (rims)
-WEIGH_SECONDS = 0.4  # the scale averages the wrist force this long
+WEIGH_SECONDS = READING_SECONDS  # the scale averages the wrist force this long
 PRESS_DEPTH = 0.003  # m the set-point goes below the landing point of a lowered object
 # m below the table top that a lowered object is searched down to for contact: a bowl held by its rim
 # swings in the grasp, so its lowest point while descending is not where it hung when the search began

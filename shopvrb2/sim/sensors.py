@@ -7,16 +7,19 @@ robot's, not a lookup of the answer.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from shopvrb2.sim.controller import PHYSICS_HZ
 from shopvrb2.sim.robot import GRAVITY
 
 
 @dataclass(frozen=True)
 class ScaleNoise:
-    """Wrist-scale errors. Defaults reproduce a real Panda's ±10 % over 0–200 g (CLIER paper).
+    """Wrist-scale errors. The defaults are a calibrated wrist scale: readings within about 3 g (bench/sensors.py);
+    the CLIER paper's real Panda read ±10 % over 0–200 g before calibration.
 
     ``sample_std_n``: white noise per force sample (N, one sample per physics step); ``offset_std_g``: a
     per-episode zero offset (g); ``gain_std``: a per-episode relative gain error. Set all to 0 for an ideal
@@ -26,7 +29,7 @@ class ScaleNoise:
 
     sample_std_n: float = 0.077
     offset_std_g: float = 1.5
-    gain_std: float = 0.01
+    gain_std: float = 0.003
 
 
 @dataclass(frozen=True)
@@ -36,6 +39,26 @@ class SqueezeSettings:
     low_force: float = 10.0
     high_force: float = 30.0
     encoder_std_m: float = 2e-6
+
+
+#: The scale's own error with an ideal sensor (no noise): the simulated load differs from m·g by at most
+#: this (bench/sensors.py, docs/performance.md "Sensors": 0.5 g over every catalog object).
+SIMULATED_BIAS_G = 0.5
+READING_SECONDS = 0.4  # the weigh primitive averages this long (shopvrb2.sim.primitives.WEIGH_SECONDS)
+TOLERANCE_SIGMAS = 3.0
+
+
+def weighing_sigma_g(truth_g: float, noise: ScaleNoise = ScaleNoise()) -> float:
+    """Standard deviation (g) of one reading of ``truth_g`` grams: offset, averaged sample noise and gain."""
+    reading_n = noise.sample_std_n / math.sqrt(READING_SECONDS * PHYSICS_HZ)
+    reading_g = reading_n / GRAVITY * 1000.0
+    return math.sqrt(noise.offset_std_g**2 + reading_g**2 + (noise.gain_std * truth_g) ** 2)
+
+
+def weight_tolerance_g(truth_g: float, noise: ScaleNoise = ScaleNoise()) -> float:
+    """How far a weight answer may be from the truth: 3 σ of the default scale plus its simulated bias
+    (about 6 g at 100 g, 3.3 % at 500 g)."""
+    return TOLERANCE_SIGMAS * weighing_sigma_g(truth_g, noise) + SIMULATED_BIAS_G
 
 
 class WristScale:

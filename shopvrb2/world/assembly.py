@@ -62,6 +62,9 @@ class Slot:
     vertices: np.ndarray  # local visual vertices, for world bounding boxes
     extents: tuple[float, float, float]  # local bounding box (x, y, z), origin at the bottom centre
     grasp: GraspGeometry | None  # how the hand can hold it (None: not graspable)
+    base_com: np.ndarray | None = None  # compiled centre of mass (body frame)
+    base_iquat: np.ndarray | None = None  # compiled inertia frame (wxyz)
+    round_body: bool = False  # a cylinder: a container's fill is a cylinder too
 
 
 @dataclass
@@ -303,7 +306,8 @@ def _index_world(object_set, model, names, camera_pose) -> World:
         vertices = np.vstack([p.vertices for p in shape.visual])
         slots.append(Slot(spec_obj.key, size, body, int(model.jnt_qposadr[joint]), int(model.jnt_dofadr[joint]),
                           visual, tinted, collision, float(model.body_mass[body]), model.body_inertia[body].copy(),
-                          vertices, shape.bbox, shape.grasp))
+                          vertices, shape.bbox, shape.grasp, model.body_ipos[body].copy(), model.body_iquat[body].copy(),
+                          spec_obj.geometry["fn"] == "cylinder"))
         by_variant.setdefault((spec_obj.key, size), []).append(i)
         geom_instance[geoms] = i
     robot_bodies = [b for b in range(model.nbody) if model.body(b).name.startswith(("robot0_", "gripper0_"))]

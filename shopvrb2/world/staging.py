@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 
 from shopvrb2.catalog import MATERIALS
+from shopvrb2.catalog.hidden import SHELL_FACTOR, WEIGHT_FACTORS
 from shopvrb2.records import Scene
 from shopvrb2.world.assembly import HIDDEN_GROUP, VISUAL_GROUP, World, yaw_quat
 
@@ -34,6 +35,7 @@ class StagedObject:
     yaw: float  # radians about +z
     orientation: tuple[float, float, float, float] | None = None  # wxyz; overrides ``yaw`` (a settled pose)
     stiffness: float | None = None  # N/m; None = the material's nominal stiffness
+    fill: float = 0.0  # a closed container's hidden fill: moves the centre of mass down (catalog/hidden.py)
 
 
 def _set_active(world: World, slot_index: int, active: bool) -> None:
@@ -63,7 +65,8 @@ def stage(world: World, data: mujoco.MjData, objects: list[StagedObject]) -> Non
         model.geom_solimp[slot.collision_geoms] = CONTACT_SOLIMP
         model.body_mass[slot.body] = obj.mass
         model.body_subtreemass[slot.body] = obj.mass
-        model.body_inertia[slot.body] = slot.base_inertia * (obj.mass / slot.base_mass)
+        com, inertia, iquat = _mass_distribution(world, slot, obj)
+        model.body_ipos[slot.body], model.body_inertia[slot.body], model.body_iquat[slot.body] = com, inertia, iquat
         data.qpos[slot.qpos : slot.qpos + 3] = obj.position
         data.qpos[slot.qpos + 3 : slot.qpos + 7] = obj.orientation if obj.orientation else yaw_quat(obj.yaw)
     world.active = wanted
@@ -73,6 +76,20 @@ def stage(world: World, data: mujoco.MjData, objects: list[StagedObject]) -> Non
     data.ctrl[world.gripper_actuators] = world.gripper_open
     mujoco.mj_forward(model, data)
     hold_robot(world, data)
+
+
+def _mass_distribution(world: World, slot, obj: StagedObject):
+    """Centre of mass, principal inertia and inertia frame of a staged body (a container's fill included)."""
+    from shopvrb2.catalog.hidden import mass_properties
+
+    if slot.base_com is None:
+        return np.zeros(3), slot.base_inertia * (obj.mass / slot.base_mass), np.array([1.0, 0.0, 0.0, 0.0])
+    shell = 0.0
+    if obj.fill > 0.0:  # the shell is the empty container: mass at fill 0
+        lo, hi = WEIGHT_FACTORS["contents"]
+        shell = obj.mass * SHELL_FACTOR / (lo + (hi - lo) * obj.fill)
+    return mass_properties(obj.mass, obj.fill, shell, slot.base_mass, slot.base_com, slot.base_inertia,
+                           slot.base_iquat, slot.extents, slot.round_body)
 
 
 def stage_scene(world: World, data: mujoco.MjData, scene: Scene) -> list[int]:
@@ -86,7 +103,7 @@ def stage_scene(world: World, data: mujoco.MjData, scene: Scene) -> list[int]:
         used[key] = used.get(key, 0) + 1
     stage(world, data, [
         StagedObject(slot, o.material, o.colour, o.weight_g / 1000.0, tuple(o.position), 0.0, tuple(o.orientation),
-                     o.stiffness) for slot, o in zip(slots, scene.objects, strict=True)])
+                     o.stiffness, o.fill) for slot, o in zip(slots, scene.objects, strict=True)])
     return slots
 
 
@@ -103,6 +120,14 @@ def contact_solref(stiffness: float, mass: float) -> tuple[float, float]:
     inverse_mass = 1.0 / FINGER_EFFECTIVE_MASS + 1.0 / mass
     k = min(stiffness * (1.0 - d) / d**2 * inverse_mass, MAX_CONTACT_K)
     return -k, -2.0 * math.sqrt(k) * CONTACT_DAMPING_RATIO
+
+
+def applied_stiffness(stiffness: float, mass: float) -> float:
+    """The finger-contact stiffness (N/m) the simulator applies for ``stiffness`` on a ``mass`` kg object:
+    the same, unless :func:`contact_solref` caps its spring (light objects)."""
+    d = CONTACT_SOLIMP[0]
+    inverse_mass = 1.0 / FINGER_EFFECTIVE_MASS + 1.0 / mass
+    return min(stiffness, MAX_CONTACT_K * d**2 / ((1.0 - d) * inverse_mass))
 
 
 def hold_robot(world: World, data: mujoco.MjData) -> None:

@@ -54,16 +54,39 @@ def test_both_table_halves_are_populated(small_scenes):
         assert min(ys) < 0 < max(ys), scene.scene_id
 
 
-def test_weights_follow_the_nominal_rule_with_a_minimum_gap(small_scenes):
+def test_weights_follow_the_hidden_model_and_two_tolerances_apart(small_scenes):
+    from shopvrb2.catalog.hidden import WEIGHT_FACTORS, weight_from_fill
+    from shopvrb2.sim.sensors import weight_tolerance_g
+
     shop = get_object_set("shop-vrb2")
     for scene in small_scenes:
         weights = [o.weight_g for o in scene.objects]
         for o in scene.objects:
-            nominal = shop.by_key[o.model].weight_g * o.scale_factor
-            assert abs(o.weight_g / nominal - 1) <= SETTINGS.weight_jitter + 1e-3
+            spec = shop.by_key[o.model]
+            lo, hi = WEIGHT_FACTORS[spec.hidden_cause]
+            nominal = spec.weight_g * o.scale_factor
+            assert lo - 1e-3 <= o.weight_g / nominal <= hi + 1e-3, (scene.scene_id, o.model)
+            if spec.hidden_cause == "contents":  # the weight is the shell plus the hidden fill
+                assert o.weight_g == pytest.approx(weight_from_fill(nominal, o.fill), abs=0.2)
+            else:
+                assert o.fill == 0.0
         for i, a in enumerate(weights):
             for b in weights[i + 1:]:
-                assert abs(a - b) / min(a, b) >= SETTINGS.min_weight_gap - 1e-9, scene.scene_id
+                assert abs(a - b) >= weight_tolerance_g(a) + weight_tolerance_g(b) - 1e-9, scene.scene_id
+
+
+def test_the_muble_profile_keeps_the_original_rule(generator):
+    from shopvrb2.generators.sampling import sample_hidden_properties, sample_objects
+
+    muble = SceneSettings(weight_profile="muble")
+    rng = np.random.default_rng(5)
+    shop = get_object_set("shop-vrb2")
+    for _ in range(20):
+        draws = sample_hidden_properties(sample_objects(shop, generator.world, 5, rng), muble, rng)
+        if draws is None:
+            continue
+        for d in draws:
+            assert abs(d.weight_g / (d.spec.weight_g * d.scale_factor) - 1) <= muble.weight_jitter + 1e-3 and d.fill == 0
 
 
 def test_every_object_is_visible_and_its_mask_is_its_visible_pixels(small_scenes, generator):
