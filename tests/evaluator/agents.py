@@ -6,7 +6,9 @@ from __future__ import annotations
 import os
 import time
 
+from shopvrb2.baselines.oracle import OracleAgent
 from shopvrb2.evaluator.protocol import answer, done, give_up, primitive
+from shopvrb2.sim.sensors import weight_tolerance_g
 
 
 class _Agent:
@@ -17,6 +19,16 @@ class _Agent:
 class WrongAnswer(_Agent):
     def act(self, observation):
         return answer(*[1.0] * 5)
+
+
+class OffByTwoTolerances(OracleAgent):
+    """Measures like the oracle, then answers every value two sensor tolerances high: right length, wrong value."""
+
+    def act(self, observation):
+        action = super().act(observation)
+        if action.kind == "answer":
+            return answer(*[v + 2 * weight_tolerance_g(v) for v in action.values])
+        return action
 
 
 class DoneAtOnce(_Agent):

@@ -49,6 +49,7 @@ def run(small_dataset):
     ("oracle", "measure_weight_single", ExitCode.CORRECT_ANSWER),
     ("oracle", "move_single", ExitCode.TASK_SUCCESS),
     ("WrongAnswer", "measure_weight_single", ExitCode.INCORRECT_ANSWER),
+    ("OffByTwoTolerances", "measure_weight_single", ExitCode.INCORRECT_ANSWER),
     ("DoneAtOnce", "measure_weight_single", ExitCode.INCORRECT_ANSWER),
     ("DoneAtOnce", "move_single", ExitCode.TASK_FAILURE),
     ("ShortDicts", "move_single", ExitCode.TASK_FAILURE),

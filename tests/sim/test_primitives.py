@@ -135,6 +135,30 @@ def test_success_checks_on_hand_built_final_states(sim):
     assert not goal_holds(sim, "stack", [0, 1]), "still in the hand: not stacked"
     assert act(sim, "open_gripper").success
     assert goal_achieved(sim, "stack", [0, 1]) and not goal_holds(sim, "stack", [1, 0])
-    assert answer_correct([105.0], [96.0]) and not answer_correct([107.0], [96.0])  # 10 g floor
-    assert answer_correct([545.0], [500.0]) and not answer_correct([560.0], [500.0])  # 10 % above 100 g
     assert not answer_correct([96.0], [96.0, 50.0])
+
+
+def test_answers_pass_within_the_sensor_tolerance_and_not_beyond():
+    from shopvrb2.sim.checks import answer_correct
+    from shopvrb2.sim.sensors import weight_tolerance_g
+
+    for truth in (40.0, 96.0, 250.0, 500.0):
+        tol = weight_tolerance_g(truth)
+        assert tol < max(8.0, 0.04 * truth), "a few grams or percent, not the paper's 10 %"
+        assert answer_correct([truth + tol - 0.01], [truth]) and answer_correct([truth - tol + 0.01], [truth])
+        assert not answer_correct([truth + tol + 0.05], [truth]) and not answer_correct([truth - tol - 0.05], [truth])
+    assert not answer_correct([106.0], [96.0]), "the old 10 g floor no longer passes"
+    assert answer_correct([1.1e4], [1e4], "stiffness") and not answer_correct([1.2e4], [1e4], "stiffness")
+
+
+def test_weighing_stays_within_its_own_tolerance(sim):
+    from shopvrb2.sim.sensors import weight_tolerance_g
+
+    errors = []
+    for seed, (model, grams) in enumerate([("soda_can", 30.0), ("soda_can", 220.0), ("mug3", 90.0), ("thermos1", 420.0)] * 2):
+        sim.reset(hand_built_scene([dict(model=model, material="metal", weight_g=grams, xy=(0.5, 0.1))]), seed)
+        for primitive in ("move", "approach", "close_gripper", "lift"):
+            assert act(sim, primitive, 0).success, (model, primitive)
+        reading = act(sim, "weigh", 0).value
+        errors.append(abs(reading - grams) / weight_tolerance_g(grams))
+    assert max(errors) < 1.0, errors
