@@ -51,6 +51,14 @@ class ObservedScene:
         touch = self.contacts_of(top)
         return bottom in touch and not ({FINGER_1, FINGER_2} & touch) and self.pose(top)[0][2] > self.pose(bottom)[0][2]
 
+    def com(self, i: int) -> np.ndarray:
+        lo, hi = self._boxes[i]
+        return (lo + hi) / 2  # the observed box's centre stands in for the (hidden) centre of mass
+
+    def outline(self, i: int) -> np.ndarray:
+        lo, hi = self._boxes[i]
+        return np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+
     def approached(self, i: int) -> bool:
         return self.objects[i].approached
 

@@ -18,7 +18,7 @@ import numpy as np
 from shopvrb2.programs import ExecutionResult, GraphObject, Status, graph_from_scene
 from shopvrb2.programs.executor import with_measurement
 from shopvrb2.records import Action, Scene
-from shopvrb2.sim.checks import on_side
+from shopvrb2.sim.checks import goal_holds, on_side, placed_on, wholly_on_side
 from shopvrb2.sim.simulation import FINGER_1, FINGER_2, ROBOT
 
 OVER_TOLERANCE = 0.02
@@ -48,6 +48,10 @@ class SceneView(Protocol):
     def gripper_over(self, i: int) -> bool: ...
 
     def gripper_closing(self) -> bool: ...
+
+    def com(self, i: int) -> np.ndarray: ...
+
+    def outline(self, i: int) -> np.ndarray: ...
 
 
 def known_graph(scene: Scene, measured: dict[str, dict[int, float]]) -> list[GraphObject]:
@@ -106,17 +110,17 @@ def _move_to(sim: SceneView, side: str, targets: list[int], held: int | None) ->
     if held is not None and held not in targets:
         return _free_hand(sim, held)
     if held is not None:
-        if on_side(sim, held, side):
+        if on_side(sim, held, side) and (wholly_on_side(sim, held, side) or not sim.is_raised(held)):
             return _act("open_gripper") if _put_down(sim, held) or _landed(sim, held) else _act("lower", held)
         return _act("move", side=side) if sim.is_raised(held) else _act("lift", held)
-    remaining = [t for t in targets if not on_side(sim, t, side)]
+    remaining = [t for t in targets if not wholly_on_side(sim, t, side)]
     return _reach(sim, remaining[0]) if remaining else None
 
 
 def _stack(sim: SceneView, targets: list[int], held: int | None) -> Action | None:
     for k in range(len(targets) - 2, -1, -1):
         top, bottom = targets[k], targets[k + 1]
-        if held != top and sim.rests_on(top, bottom):
+        if held != top and placed_on(sim, top, bottom, targets[k - 1] if k > 0 else None):
             continue
         if held is not None and held != top:
             return _free_hand(sim, held)
@@ -146,6 +150,8 @@ def next_action(sim: SceneView, result: ExecutionResult) -> Action | None:
         if held == t:
             return None if sim.is_raised(t) else _act("lift", t)
         return _free_hand(sim, held) if held is not None else _reach(sim, t)
+    if goal_holds(sim, result.goal, result.target):
+        return None  # the evaluator's own check, on the state as observed now
     if result.goal.startswith("move_to["):
         return _move_to(sim, result.goal[len("move_to["):-1], result.target, held)
     if result.goal == "stack":

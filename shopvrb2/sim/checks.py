@@ -1,50 +1,130 @@
-"""Ground-truth success checks on the simulator state (used by the oracle runner and the evaluator).
+"""Ground-truth success checks: the one notion of "done" that the evaluator, the demonstrations and the
+oracle agent share.
 
-Stricter than MuBlE where it was weak: pick-up = the target is held *and* lifted off its support; move =
-every target released, at rest and on the named half (sign of y); stack = each object touches the one
-below it from above and is not held, still true after a further second of simulated time; answers count
-when every value is within the sensor's tolerance of the truth: a weight within
-:func:`~shopvrb2.sim.sensors.weight_tolerance_g` (3 σ of the default wrist scale plus its simulated bias,
-about 6 g at 100 g and 3.3 % at 500 g), a stiffness within ``STIFFNESS_TOLERANCE`` (relative).
+:func:`goal_holds` reads a :class:`GoalView` of the state at one instant: the :class:`Simulation` itself (the
+evaluator and the demonstrations), or what an agent observes at a keyframe
+(:class:`shopvrb2.baselines.oracle.ObservedScene`). :func:`goal_achieved` is the evaluator's verdict: the
+goal holds now and still after ``STABLE_SECONDS`` more of simulated time with the arm holding still.
+
+- pick-up: the target is held *and* lifted off its support;
+- move to a table part: every target released, its whole footprint on the named half;
+- stack (targets top first): each object touches nothing but its neighbours directly above and below (the
+  bottom one: the table), so it is not held, is tilted under ``MAX_TILT_DEG``, and its centre of mass lies
+  over the support outline (the convex hull of its geometry in xy) of the one below;
+- placements must also be at rest: still true, each target moved less than ``REST_DRIFT``, after the extra
+  second;
+- answers count when every value is within the sensor's tolerance of the truth: a weight within
+  :func:`~shopvrb2.sim.sensors.weight_tolerance_g` (3 σ of the default wrist scale plus its simulated bias,
+  about 6 g at 100 g and 3.3 % at 500 g), a stiffness within ``STIFFNESS_TOLERANCE`` (relative).
 """
 
 from __future__ import annotations
 
+import math
+from typing import Protocol
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
 from shopvrb2.records import ProgramNode
 from shopvrb2.sim.robot import CONTROL_HZ
 from shopvrb2.sim.sensors import weight_tolerance_g
-from shopvrb2.sim.simulation import Simulation
 
-REST_SPEED = 0.01  # m/s
+TABLE = -1  # owner id of the table (shopvrb2.sim.simulation.TABLE)
+REST_DRIFT = 0.005  # m: what moved less than this in the extra second is at rest (contacts chatter at ~1 cm/s)
 STABLE_SECONDS = 1.0
+MAX_TILT_DEG = 15.0
 STIFFNESS_TOLERANCE = 0.15  # relative: the calibrated squeeze's accuracy
 
 
-def on_side(sim: Simulation, i: int, side: str) -> bool:
-    y = sim.pose(i)[0][1]
+class GoalView(Protocol):
+    """What the goal check reads of a state."""
+
+    def pose(self, i: int) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def aabb(self, i: int) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def contacts_of(self, i: int) -> set[int]: ...
+
+    def held_object(self) -> int | None: ...
+
+    def is_raised(self, i: int) -> bool: ...
+
+    def com(self, i: int) -> np.ndarray: ...
+
+    def outline(self, i: int) -> np.ndarray: ...
+
+
+def on_side(view: GoalView, i: int, side: str) -> bool:
+    """Whether object ``i``'s origin is on the named half (where the oracle has carried it far enough)."""
+    y = view.pose(i)[0][1]
     return y < 0 if side == "left" else y > 0
 
 
-def goal_holds(sim: Simulation, goal: str, target: list[int]) -> bool:
-    """Whether the final goal holds at this instant."""
-    pairs = sim.touching()
-    held = sim.held_object(pairs)
+def wholly_on_side(view: GoalView, i: int, side: str) -> bool:
+    """Whether object ``i``'s whole footprint is on the named half."""
+    lo, hi = view.aabb(i)
+    return bool(hi[1] < 0) if side == "left" else bool(lo[1] > 0)
+
+
+def tilt_deg(quat: np.ndarray) -> float:
+    """Angle (degrees) between an object's up axis and the world's, from its wxyz quaternion."""
+    w, x, y, z = np.asarray(quat, dtype=float) / np.linalg.norm(quat)
+    return math.degrees(math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (x * x + y * y)))))
+
+
+def over_outline(point: np.ndarray, outline: np.ndarray) -> bool:
+    """Whether the xy ``point`` lies inside the convex hull of the xy ``outline`` points."""
+    try:
+        hull = ConvexHull(outline)
+    except (QhullError, ValueError):
+        return False
+    return bool(np.all(hull.equations[:, :2] @ point + hull.equations[:, 2] <= 1e-9))
+
+
+def placed_on(view: GoalView, top: int, below: int, above: int | None = None) -> bool:
+    """Whether ``top`` stands on ``below`` (an object, or ``TABLE``) as a stack wants it: touching it and
+    nothing else but ``above`` (so not held), upright within ``MAX_TILT_DEG``, and its centre of mass over
+    the support outline of ``below``."""
+    touch = view.contacts_of(top)
+    if below not in touch or touch - {below, above}:
+        return False
+    if tilt_deg(view.pose(top)[1]) >= MAX_TILT_DEG:
+        return False
+    return below == TABLE or over_outline(view.com(top)[:2], view.outline(below))
+
+
+def stack_holds(view: GoalView, target: list[int]) -> bool:
+    """The stack rule of the module docstring on ``target`` (top first)."""
+    return all(placed_on(view, i, target[k + 1] if k + 1 < len(target) else TABLE, target[k - 1] if k > 0 else None)
+               for k, i in enumerate(target))
+
+
+def goal_holds(view: GoalView, goal: str, target: list[int]) -> bool:
+    """Whether the goal's configuration holds at this instant (what the oracle judges at a keyframe; the
+    evaluator's :func:`goal_achieved` adds that it stays so, at rest, for one more second)."""
+    held = view.held_object()
     if goal == "pick_up":
-        return held == target[0] and sim.is_raised(target[0], pairs)
+        return held == target[0] and view.is_raised(target[0])
     if goal.startswith("move_to["):
         side = goal[len("move_to["):-1]
-        return all(held != t and sim.speed(t) < REST_SPEED and on_side(sim, t, side) for t in target)
+        return all(held != t and wholly_on_side(view, t, side) for t in target)
     if goal == "stack":
-        return all(sim.rests_on(a, b, pairs) for a, b in zip(target, target[1:], strict=False))
+        return held is None and stack_holds(view, target)
     raise ValueError(f"unknown goal {goal!r}")
 
 
-def goal_achieved(sim: Simulation, goal: str, target: list[int]) -> bool:
-    """Whether the final goal holds: a pick-up now; a placement after ``STABLE_SECONDS`` more of simulated
-    time with the arm holding still (what was put down must stay put)."""
-    if goal != "pick_up":
-        sim.robot.hold(int(STABLE_SECONDS * CONTROL_HZ))
-    return goal_holds(sim, goal, target)
+def goal_achieved(sim, goal: str, target: list[int]) -> bool:
+    """The evaluator's verdict: a pick-up now; a placement now and again after ``STABLE_SECONDS`` more of
+    simulated time with the arm holding still, every target at rest (moved less than ``REST_DRIFT`` since)."""
+    if goal == "pick_up":
+        return goal_holds(sim, goal, target)
+    if not goal_holds(sim, goal, target):
+        return False
+    before = [sim.pose(t)[0] for t in target]
+    sim.robot.hold(int(STABLE_SECONDS * CONTROL_HZ))
+    at_rest = all(np.linalg.norm(sim.pose(t)[0] - p) < REST_DRIFT for t, p in zip(target, before, strict=True))
+    return at_rest and goal_holds(sim, goal, target)
 
 
 def answer_quantity(program: list[ProgramNode]) -> str:

@@ -37,6 +37,7 @@ MAX_HEIGHT = 0.55  # m: the highest the grip site is sent
 REACH = (0.27, 0.80)  # m: horizontal distance from the robot base the hand can work at, pointing down
 ZONES = {"left": -1.0, "right": 1.0}  # sign of y
 ZONE_X, ZONE_Y = (0.28, 0.72), (0.05, 0.33)
+SIDE_MARGIN = 0.01  # m: a put-down footprint stays this far from the table's middle line
 PLACE_REACH = 0.76  # m: the farthest a put-down spot is from the base (low poses reach less far)  # free-spot search region of a table part (|y|)
 EMPTY_ZONE_HEIGHT = 0.20
 MIN_SPOT_CLEARANCE = 0.008
@@ -202,6 +203,11 @@ def free_spot(sim: Simulation, side: str, held: int, offset: np.ndarray) -> np.n
     keep = (REACH[0] <= reach) & (reach <= min(REACH[1], PLACE_REACH))
     x, y_abs, points = x[keep], y_abs[keep], points[keep]
     foot_lo, foot_hi = points + below, points + above
+    # the whole footprint on the named half (the goal check's rule), with room to settle
+    on_half = foot_lo[:, 1] > SIDE_MARGIN if ZONES[side] > 0 else foot_hi[:, 1] < -SIDE_MARGIN
+    x, y_abs, points, foot_lo, foot_hi = x[on_half], y_abs[on_half], points[on_half], foot_lo[on_half], foot_hi[on_half]
+    if not len(points):
+        return None
     gap = np.min([_rect_gaps(foot_lo, foot_hi, b_lo, b_hi) for b_lo, b_hi in boxes], axis=0) if boxes else np.ones(len(points))
     for flat in flats:  # on a tray or board: wholly on it, or clear of it (of its own outline)
         clear = np.minimum(gap, flat.clearance(points + (below + above) / 2, footprint_radius))

@@ -156,6 +156,16 @@ class Simulation:
             return estimate.position, estimate.yaw, estimate.aabb_min, estimate.aabb_max
         return (self.pose(i)[0], self.yaw(i), *self.aabb(i))
 
+    def com(self, i: int) -> np.ndarray:
+        """World position of object ``i``'s centre of mass (its hidden fill included)."""
+        return self.data.xipos[self.world.slots[self.slots[i]].body].copy()
+
+    def outline(self, i: int) -> np.ndarray:
+        """The xy points of object ``i``'s geometry in the world (its support outline is their convex hull)."""
+        slot = self.world.slots[self.slots[i]]
+        rot = self.data.xmat[slot.body].reshape(3, 3)
+        return (slot.vertices @ rot[:2].T) + self.data.xpos[slot.body][:2]
+
     def speed(self, i: int) -> float:
         slot = self.world.slots[self.slots[i]]
         return float(np.linalg.norm(self.data.qvel[slot.qvel : slot.qvel + 3]))
