@@ -1,7 +1,9 @@
 """The robustness track (``--disturb``): one seeded disturbance per episode, to measure recovery.
 
-- ``push``: after a random early keyframe, an object the hand is not holding is pushed aside 4–7 cm (to a
-  free spot of the table, then left to settle), as if someone moved it.
+- ``push``: after a random early keyframe, an object the hand is not holding is pushed aside about 4–7 cm
+  towards a free stretch of the table, as if someone shoved it: a horizontal force through MuJoCo
+  (``xfrc_applied``) that slides it along a gentle speed profile, with the torque of a push low on it so
+  that it does not tip. No pose is ever written.
 - ``drop``: during the first ``move`` that carries an object, the fingers open part-way along the path.
 - ``scale_bias``: the wrist scale is miscalibrated for the whole episode (gain 4–8 % off, offset 3–6 g).
 
@@ -14,10 +16,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import mujoco
 import numpy as np
 
 from shopvrb2.records import AgentAction
+from shopvrb2.sim.robot import CONTROL_HZ, GRAVITY
 from shopvrb2.sim.simulation import TABLE, Simulation
 
 DISTURBANCES = ("push", "drop", "scale_bias")
@@ -26,7 +28,9 @@ PUSH_KEYFRAMES = (1, 6)  # the push happens after one of these keyframes
 DROP_AFTER_STEPS = (8, 20)  # control steps into the carrying move
 SCALE_GAIN_ERROR, SCALE_OFFSET_G = (0.04, 0.08), (3.0, 6.0)
 PUSH_REGION = ((0.30, 0.70), (-0.35, 0.35))  # where a pushed object may end up (x, y)
-SETTLE_STEPS = 10
+SETTLE_STEPS = 60  # control steps for a shoved object to come to rest
+PUSH_SPEED, PUSH_ACCELERATION, PUSH_GAIN = 0.15, 0.6, 30.0  # m/s, m/s², 1/s of the shove's speed profile
+PUSH_MAX_STEPS = 150  # control steps the shove may last
 
 
 @dataclass
@@ -81,7 +85,7 @@ def disturbance_for(kind_index: int, seed: int) -> Disturbance:
 
 
 def _push(sim: Simulation, rng: np.random.Generator) -> str:
-    """Shift a free-standing object (touching only the table) to a free spot 4–7 cm away."""
+    """Shove a free-standing object (touching only the table) towards a free stretch 4–7 cm away."""
     pairs = sim.touching()
     free = [i for i in range(sim.count) if sim.contacts_of(i, pairs) == {TABLE}]
     if not free:
@@ -92,15 +96,40 @@ def _push(sim: Simulation, rng: np.random.Generator) -> str:
     others = [sim.aabb(j) for j in range(sim.count) if j != i]
     for k in range(8):
         angle = start + k * math.pi / 4
-        shift = distance * np.array([math.cos(angle), math.sin(angle)])
+        direction = np.array([math.cos(angle), math.sin(angle)])
+        shift = distance * direction
         new_lo, new_hi = lo[:2] + shift, hi[:2] + shift
         inside = all(PUSH_REGION[a][0] <= new_lo[a] and new_hi[a] <= PUSH_REGION[a][1] for a in (0, 1))
         clear = all(np.any(new_hi < o_lo[:2] - 0.01) or np.any(new_lo > o_hi[:2] + 0.01) for o_lo, o_hi in others)
         if inside and clear:
-            slot = sim.world.slots[sim.slots[i]]
-            sim.data.qpos[slot.qpos : slot.qpos + 2] += shift
-            sim.data.qvel[slot.qvel : slot.qvel + 6] = 0.0
-            mujoco.mj_forward(sim.model, sim.data)
-            sim.robot.hold(SETTLE_STEPS)
-            return f"object {i} pushed {distance * 100:.1f} cm"
+            travelled = _shove(sim, i, direction, distance)
+            return f"object {i} pushed {travelled * 100:.1f} cm"
     return ""
+
+
+def _shove(sim: Simulation, i: int, direction: np.ndarray, distance: float) -> float:
+    """Slide object ``i`` by about ``distance`` along ``direction`` with a force and torque through MuJoCo's
+    ``xfrc_applied``: the force tracks a gentle speed profile (up to ``PUSH_SPEED``, speeding up and braking
+    at ``PUSH_ACCELERATION``) and acts at the object's base (a force at the centre of mass plus its moment),
+    as a hand pushing low on it would, so friction does not tip it. Returns how far it went once at rest."""
+    slot = sim.world.slots[sim.slots[i]]
+    body, model, data = slot.body, sim.model, sim.data
+    mass = float(model.body_mass[body])
+    friction = float(max(model.geom_friction[slot.collision_geoms, 0].max(), model.geom_friction[sim.world.table_geoms, 0].max()))
+    axis = np.array([*direction, 0.0])
+    start = sim.pose(i)[0][:2]
+    for step in range(PUSH_MAX_STEPS):
+        travelled = float((sim.pose(i)[0][:2] - start) @ direction)
+        speed = float(data.qvel[slot.qvel : slot.qvel + 2] @ direction)
+        wanted = min(PUSH_SPEED, PUSH_ACCELERATION * (step + 1) / CONTROL_HZ,
+                     math.sqrt(2.0 * PUSH_ACCELERATION * max(distance - travelled, 0.0)))
+        if wanted < 1e-3 and speed < 0.01:
+            break
+        force = mass * float(np.clip(friction * GRAVITY * (wanted > 0) + PUSH_GAIN * (wanted - speed), 0.0, 2 * friction * GRAVITY))
+        height = sim.com(i)[2] - sim.aabb(i)[0][2]
+        data.xfrc_applied[body, :3] = force * axis
+        data.xfrc_applied[body, 3:] = np.cross([0.0, 0.0, -height], force * axis)  # the force acts at the base
+        sim.robot.hold(1)
+    data.xfrc_applied[body] = 0.0
+    sim.robot.hold(SETTLE_STEPS)
+    return float(np.linalg.norm(sim.pose(i)[0][:2] - start))

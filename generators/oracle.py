@@ -18,7 +18,7 @@ import numpy as np
 from shopvrb2.programs import ExecutionResult, GraphObject, Status, graph_from_scene
 from shopvrb2.programs.executor import with_measurement
 from shopvrb2.records import Action, Scene
-from shopvrb2.sim.checks import goal_holds, on_side, placed_on, wholly_on_side
+from shopvrb2.sim.checks import goal_holds, placed_on, wholly_on_side
 from shopvrb2.sim.simulation import FINGER_1, FINGER_2, ROBOT
 
 OVER_TOLERANCE = 0.02
@@ -110,7 +110,7 @@ def _move_to(sim: SceneView, side: str, targets: list[int], held: int | None) ->
     if held is not None and held not in targets:
         return _free_hand(sim, held)
     if held is not None:
-        if on_side(sim, held, side) and (wholly_on_side(sim, held, side) or not sim.is_raised(held)):
+        if wholly_on_side(sim, held, side):
             return _act("open_gripper") if _put_down(sim, held) or _landed(sim, held) else _act("lower", held)
         return _act("move", side=side) if sim.is_raised(held) else _act("lift", held)
     remaining = [t for t in targets if not wholly_on_side(sim, t, side)]

@@ -25,18 +25,14 @@ def sim(generator):
 
 
 @pytest.mark.parametrize("family", [t.family for t in builtin_templates()])
-def test_oracle_completes_an_episode_of_every_family(generator, sim, family):
+def test_the_oracle_completes_every_sampled_episode_of_every_family(generator, sim, family):
     template = {t.family: t for t in builtin_templates()}[family]
-    outcomes = []
-    for index in range(3):  # the first of up to three seeded scenes that the oracle completes
+    for index in range(3):  # every one of three seeded scenes, not the first that works
         scene = generator.make(100 + index, 11, "train", template)
         demo = demonstrate(sim, scene, seed=index)
-        outcomes.append(f"{demo.outcome} {demo.reason}")
-        if demo.success:
-            break
-    assert demo.success, outcomes
-    assert 4 <= demo.primitives <= 46
-    assert demo.keyframes[0].action.primitive == "START"
+        assert demo.success, f"{scene.scene_id}: {demo.outcome} {demo.reason}"
+        assert 4 <= demo.primitives <= 46
+        assert demo.keyframes[0].action.primitive == "START"
 
 
 def test_same_episode_and_seed_give_the_same_trajectory(generator, sim):
