@@ -11,8 +11,8 @@ goal holds now and still after ``STABLE_SECONDS`` more of simulated time with th
 - stack (targets top first): each object touches nothing but its neighbours directly above and below (the
   bottom one: the table), so it is not held, is tilted under ``MAX_TILT_DEG``, and its centre of mass lies
   over the support outline (the convex hull of its geometry in xy) of the one below;
-- placements must also be at rest: still true, each target moved less than ``REST_DRIFT``, after the extra
-  second;
+- placements must also be at rest: still true after the extra second, each target having moved less than
+  ``REST_DRIFT`` over its last ``REST_WINDOW_SECONDS``;
 - answers count when every value is within the sensor's tolerance of the truth: a weight within
   :func:`~shopvrb2.sim.sensors.weight_tolerance_g` (3 σ of the default wrist scale plus its simulated bias,
   about 6 g at 100 g and 3.3 % at 500 g), a stiffness within ``STIFFNESS_TOLERANCE`` (relative).
@@ -31,7 +31,8 @@ from shopvrb2.sim.robot import CONTROL_HZ
 from shopvrb2.sim.sensors import weight_tolerance_g
 
 TABLE = -1  # owner id of the table (shopvrb2.sim.simulation.TABLE)
-REST_DRIFT = 0.005  # m: what moved less than this in the extra second is at rest (contacts chatter at ~1 cm/s)
+REST_DRIFT = 0.002  # m: what moves less than this over the last REST_WINDOW_SECONDS is at rest
+REST_WINDOW_SECONDS = 0.2  # (a drift, not a speed: contacts chatter at about 1 cm/s)
 STABLE_SECONDS = 1.0
 MAX_TILT_DEG = 15.0
 STIFFNESS_TOLERANCE = 0.15  # relative: the calibrated squeeze's accuracy
@@ -116,13 +117,15 @@ def goal_holds(view: GoalView, goal: str, target: list[int]) -> bool:
 
 def goal_achieved(sim, goal: str, target: list[int]) -> bool:
     """The evaluator's verdict: a pick-up now; a placement now and again after ``STABLE_SECONDS`` more of
-    simulated time with the arm holding still, every target at rest (moved less than ``REST_DRIFT`` since)."""
+    simulated time with the arm holding still, every target then at rest (see the module docstring)."""
     if goal == "pick_up":
         return goal_holds(sim, goal, target)
     if not goal_holds(sim, goal, target):
         return False
+    settle = int(round((STABLE_SECONDS - REST_WINDOW_SECONDS) * CONTROL_HZ))
+    sim.robot.hold(settle)
     before = [sim.pose(t)[0] for t in target]
-    sim.robot.hold(int(STABLE_SECONDS * CONTROL_HZ))
+    sim.robot.hold(int(STABLE_SECONDS * CONTROL_HZ) - settle)
     at_rest = all(np.linalg.norm(sim.pose(t)[0] - p) < REST_DRIFT for t, p in zip(target, before, strict=True))
     return at_rest and goal_holds(sim, goal, target)
 

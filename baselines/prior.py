@@ -1,0 +1,137 @@
+"""The ``prior`` reference agent: it never measures. It predicts every hidden property from what the objects
+look like, then acts with the oracle's planner on its predictions; the yardstick of the benchmark's premise.
+
+A model is fitted at first use on the train split of the dataset being evaluated (its scenes' visible
+attributes and their true weights and stiffnesses; cached per process): for every appearance key seen in
+training (model shape, name, size, material, colour, box dimensions) the value that a guess within the
+answer tolerance hits most often among that key's training objects, and for unseen keys a gradient-boosted
+regressor (scikit-learn ``HistGradientBoostingRegressor`` on the same features, log scale). A choice
+(lightest, heaviest, softest, hardest, an order) is made on the predictions; a query is answered with them.
+
+Grants: ``program`` (the program's structure, never its ground-truth outputs) and ``planner`` (the oracle's
+planner, :func:`shopvrb2.generators.oracle.next_action`); never ``hidden``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from functools import lru_cache
+
+import numpy as np
+
+from shopvrb2.baselines.oracle import ObservedScene, _episodes
+from shopvrb2.evaluator.protocol import answer, done, give_up, primitive
+from shopvrb2.generators import oracle
+from shopvrb2.programs import GraphObject, Status, execute, graph_from_scene
+from shopvrb2.records import AgentAction, EpisodeInfo, Observation, ProgramNode, Scene
+from shopvrb2.sim.checks import answer_tolerance
+
+FEATURES = ("name", "shape", "size", "material", "colour")
+MIN_KEY_SAMPLES = 3  # a key seen fewer times in training falls back to the regressor
+
+
+@dataclass(frozen=True)
+class Looks:
+    """What an image shows of an object: its visible attributes and its box."""
+
+    name: str
+    shape: str
+    size: str
+    material: str
+    colour: str
+    bbox: tuple[float, float, float]
+
+
+def granted_program(episode: EpisodeInfo) -> tuple[list[ProgramNode], list[GraphObject], list[Looks]]:
+    """The ``program`` grant: the program's structure (node types, values and inputs, no outputs), the
+    visible scene graph (no hidden property) and each object's looks.
+
+    Until the evaluator's named grants land this reads the dataset as the oracle does; it is the one place
+    to switch to ``episode.granted.program``.
+    """
+    scene = _episodes(episode.dataset_root, episode.split)[episode.scene_id]
+    program = [ProgramNode(type=n.type, inputs=n.inputs, value=n.value) for n in scene.program]
+    looks = [Looks(o.name, o.shape, o.size, o.material, o.colour, tuple(o.bbox)) for o in scene.objects]
+    return program, graph_from_scene(scene, known=()), looks
+
+
+def _key(o) -> tuple:
+    return (*(getattr(o, f) for f in FEATURES), *np.round(np.asarray(o.bbox), 3).tolist())
+
+
+@dataclass
+class PriorModel:
+    """Predicts an object's weight (g) and stiffness (N/m) from its appearance."""
+
+    best: dict[tuple, tuple[float, float]]
+    regressors: dict[str, object]
+    categories: dict[str, list[str]]
+
+    def _row(self, o) -> list[float]:
+        cats = [float(self.categories[f].index(getattr(o, f))) if getattr(o, f) in self.categories[f] else np.nan
+                for f in FEATURES]
+        return cats + [float(v) for v in o.bbox]
+
+    def predict(self, o) -> tuple[float, float]:
+        if _key(o) in self.best:
+            return self.best[_key(o)]
+        x = np.array([self._row(o)])
+        return tuple(float(np.exp(self.regressors[p].predict(x)[0])) for p in ("weight_g", "stiffness"))
+
+
+def _best_guess(values: np.ndarray, quantity: str) -> float:
+    """The single guess that lands within the answer tolerance of the most ``values``."""
+    tolerance = np.array([answer_tolerance(float(v), quantity) for v in values])
+    guesses = np.unique(np.concatenate([values, values + tolerance, values - tolerance]))
+    hits = (np.abs(guesses[:, None] - values[None, :]) <= tolerance[None, :]).sum(axis=1)
+    return float(guesses[int(hits.argmax())])
+
+
+def fit_prior(scenes: list[Scene]) -> PriorModel:
+    """Fit the appearance → hidden-property model on training scenes."""
+    from sklearn.ensemble import HistGradientBoostingRegressor
+
+    objects = [o for s in scenes for o in s.objects]
+    categories = {f: sorted({getattr(o, f) for o in objects}) for f in FEATURES}
+    by_key: dict[tuple, list] = {}
+    for o in objects:
+        by_key.setdefault(_key(o), []).append(o)
+    best = {k: (_best_guess(np.array([o.weight_g for o in group]), "weight"),
+                _best_guess(np.array([o.stiffness for o in group]), "stiffness"))
+            for k, group in by_key.items() if len(group) >= MIN_KEY_SAMPLES}
+    model = PriorModel(best, {}, categories)
+    x = np.array([model._row(o) for o in objects])
+    for prop in ("weight_g", "stiffness"):
+        regressor = HistGradientBoostingRegressor(categorical_features=list(range(len(FEATURES))), max_iter=200,
+                                                  random_state=0)
+        model.regressors[prop] = regressor.fit(x, np.log([getattr(o, prop) for o in objects]))
+    return model
+
+
+@lru_cache(maxsize=2)
+def _fitted(root: str) -> PriorModel:
+    return fit_prior(list(_episodes(root, "train").values()))
+
+
+class PriorAgent:
+    """Predicted hidden properties + the oracle planner: never weighs, never squeezes."""
+
+    grants = ("program", "planner")
+
+    def reset(self, episode: EpisodeInfo) -> None:
+        if episode.track != "state":
+            raise ValueError("the prior agent runs on the state track (it plans on the scene graph)")
+        self.program, graph, looks = granted_program(episode)
+        model = _fitted(episode.dataset_root)
+        self.graph = [replace(g, weight_g=w, stiffness=k) for g, (w, k) in zip(graph, map(model.predict, looks), strict=True)]
+
+    def act(self, observation: Observation) -> AgentAction:
+        result = execute(self.program, self.graph)
+        if result.status == Status.FAILURE:
+            return give_up("program_error")
+        if result.status == Status.ANSWER:
+            return answer(*result.answer)
+        action = oracle.next_action(ObservedScene(observation), result)
+        if action is None or action.primitive in ("weigh", "squeeze"):
+            return done()
+        return primitive(action.primitive, action.target, action.side)
