@@ -2,7 +2,8 @@
 repeatability (coefficient of variation over seeded repeats) against the true contact stiffness.
 
 Run: ``.venv/bin/python bench/sensors.py --repeats 10 [--json FILE]``. Each repeat is a fresh episode (new
-sensor noise) on a one-object hand-built scene: approach, squeeze on the table, close, lift, weigh.
+sensor noise) on a one-object hand-built scene: approach, squeeze on the table, close, lift, weigh. Every
+weighing is also compared with the answer tolerance (:func:`shopvrb2.sim.sensors.weight_tolerance_g`).
 """
 
 from __future__ import annotations
@@ -15,14 +16,17 @@ from pathlib import Path
 from shopvrb2.records import Action
 from shopvrb2.sim.layouts import hand_built_scene
 from shopvrb2.sim.primitives import execute
-from shopvrb2.sim.sensors import ScaleNoise
+from shopvrb2.sim.sensors import ScaleNoise, weight_tolerance_g
 from shopvrb2.sim.simulation import Simulation
 from shopvrb2.world.assembly import build_world
 
-OBJECTS = [  # (model, material, weight in g)
-    ("soda_can", "metal", 60.0), ("soda_can", "metal", 240.0), ("soda_can", "rubber", 120.0),
-    ("soda_can", "plastic", 120.0), ("thermos1", "plastic", 200.0), ("glass1", "glass", 150.0),
-    ("mug3", "ceramic", 240.0),
+OBJECTS = [  # (model, material, weight in g): light and heavy variants of every pickupable SHOP-VRB2 kind
+    ("soda_can", "metal", 20.0), ("soda_can", "metal", 240.0), ("soda_can", "rubber", 120.0),
+    ("soda_can", "plastic", 120.0), ("thermos1", "metal", 30.0), ("thermos1", "plastic", 450.0),
+    ("thermos2", "metal", 400.0), ("glass1", "glass", 60.0), ("glass2", "glass", 150.0), ("glass3", "plastic", 90.0),
+    ("glass4", "glass", 140.0), ("glass5", "glass", 120.0), ("mug1", "ceramic", 70.0), ("mug2", "ceramic", 140.0),
+    ("mug3", "ceramic", 240.0), ("bowl1", "glass", 240.0), ("bowl2", "ceramic", 120.0), ("bowl3", "plastic", 280.0),
+    ("wine_glass1", "glass", 60.0), ("wine_glass2", "glass", 150.0), ("wine_glass3", "glass", 160.0),
 ]
 
 
@@ -57,6 +61,8 @@ def measure(scale: ScaleNoise, repeats: int) -> list[dict]:
             "weight_error_median_g": round(statistics.median(errors), 2) if errors else None,
             "weight_error_max_g": round(max(abs(e) for e in errors), 2) if errors else None,
             "weight_error_max_fraction": round(max(abs(e) for e in errors) / grams, 4) if errors else None,
+            "answer_tolerance_g": round(weight_tolerance_g(grams), 2),
+            "within_tolerance": f"{sum(abs(e) <= weight_tolerance_g(grams) for e in errors)}/{len(errors)}",
             "weighings": f"{len(weights)}/{repeats}"})
     return rows
 
