@@ -3,7 +3,7 @@ look like, then acts with the oracle's planner on its predictions; the yardstick
 
 A model is fitted at first use on the train split of the dataset being evaluated (its scenes' visible
 attributes and their true weights and stiffnesses; cached per process): for every appearance key seen in
-training (model shape, name, size, material, colour, box dimensions) the value that a guess within the
+training (name, shape, size, material and box dimensions, which tell the model apart) the value that a guess within the
 answer tolerance hits most often among that key's training objects, and for unseen keys a gradient-boosted
 regressor (scikit-learn ``HistGradientBoostingRegressor`` on the same features, log scale). A choice
 (lightest, heaviest, softest, hardest, an order) is made on the predictions; a query is answered with them.
@@ -56,7 +56,8 @@ def granted_program(episode: EpisodeInfo) -> tuple[list[ProgramNode], list[Graph
 
 
 def _key(o) -> tuple:
-    return (*(getattr(o, f) for f in FEATURES), *np.round(np.asarray(o.bbox), 3).tolist())
+    """An appearance key: everything but the colour (which no hidden property depends on) and the box."""
+    return (*(getattr(o, f) for f in FEATURES if f != "colour"), *np.round(np.asarray(o.bbox), 3).tolist())
 
 
 @dataclass

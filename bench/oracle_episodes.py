@@ -47,13 +47,13 @@ class Episode:
 
 
 @lru_cache(maxsize=1)
-def _setup(images: bool):
+def _setup(images: bool, dataset: str = "shop-vrb2"):
     from shopvrb2.generators.config import SceneSettings
     from shopvrb2.generators.demonstrations import KeyframeCamera
     from shopvrb2.generators.scenes import SceneGenerator
     from shopvrb2.sim.simulation import Simulation
 
-    generator = SceneGenerator("shop-vrb2", SceneSettings())
+    generator = SceneGenerator(dataset, SceneSettings())
     sim = Simulation(generator.world)
     return generator, sim, KeyframeCamera(sim, 320, 240) if images else None
 
@@ -113,13 +113,13 @@ def _replayed_rate(sim, scene, calls: list[tuple[np.ndarray, int]]) -> tuple[flo
     return rate, bool(np.array_equal(final, data.qpos))
 
 
-def run_chunk(item: tuple[int, str, int, int, int, bool]) -> list[Episode]:
+def run_chunk(item: tuple[int, str, int, int, int, bool, str]) -> list[Episode]:
     """Episodes ``start``..``start+count`` of one family (runs in a worker)."""
     from shopvrb2.generators.demonstrations import demonstrate
     from shopvrb2.generators.templates import builtin_templates
 
-    family_index, extensions, start, count, seed, images = item
-    generator, sim, camera = _setup(images)
+    family_index, extensions, start, count, seed, images, dataset = item
+    generator, sim, camera = _setup(images, dataset)
     template = builtin_templates(tuple(e for e in extensions.split(",") if e))[family_index]
     episodes = []
     for k in range(start, start + count):
@@ -149,11 +149,12 @@ def main() -> None:
     parser.add_argument("--extensions", default="", help="e.g. stiffness")
     parser.add_argument("--images", action="store_true", help="render keyframes (320x240) as generate does")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--dataset", default="shop-vrb2", help="shop-vrb2 or ycb-vrb")
     parser.add_argument("--out", type=Path, default=Path("bench/results/oracle_episodes.json"))
     args = parser.parse_args()
     templates = builtin_templates(tuple(e for e in args.extensions.split(",") if e))
     wanted = set(args.families.split(",")) if args.families else {t.family for t in templates}
-    items = [(f, args.extensions, start, min(CHUNK, args.episodes - start), args.seed, args.images)
+    items = [(f, args.extensions, start, min(CHUNK, args.episodes - start), args.seed, args.images, args.dataset)
              for f, t in enumerate(templates) if t.family in wanted for start in range(0, args.episodes, CHUNK)]
     t0 = time.perf_counter()
     with make_executor("local", args.workers) as pool:
