@@ -49,3 +49,20 @@ def test_mujoco_simulates_the_fill_and_the_pooled_body_is_restored():
     assert sim.model.body_ipos[body][2] < slot.base_com[2] - 0.01  # the contents sit low
     sim.reset(hand_built_scene([dict(model="soda_can", material="metal", weight_g=200.0, xy=(0.5, 0.1))]), 0)
     assert np.allclose(sim.model.body_ipos[body], slot.base_com)
+
+
+@pytest.mark.parametrize("dataset", ["shop-vrb2", "ycb-vrb"])
+def test_the_heaviest_variant_of_every_pickupable_object_is_lifted_and_weighed(dataset):
+    from shopvrb2.records import Action
+    from shopvrb2.sim.primitives import execute
+    from shopvrb2.sim.sensors import weight_tolerance_g
+
+    catalog, sim = get_object_set(dataset), Simulation(build_world(dataset))
+    for spec in (s for s in catalog.objects if s.flag("pickupable")):
+        grams = spec.weight_g * catalog.scale_factor(spec, spec.sizes[0]) * WEIGHT_FACTORS[spec.hidden_cause][1]
+        fill = 1.0 if spec.hidden_cause == "contents" else 0.0  # full: the heaviest and the lowest centre of mass
+        sim.reset(hand_built_scene([dict(model=spec.key, material=spec.material, weight_g=grams, xy=(0.5, 0.1),
+                                         fill=fill)], dataset), 0)
+        for primitive in ("move", "approach", "close_gripper", "lift"):
+            assert execute(sim, Action(primitive=primitive, target=0)).success, (spec.key, primitive)
+        assert abs(execute(sim, Action(primitive="weigh", target=0)).value - grams) <= weight_tolerance_g(grams), spec.key
