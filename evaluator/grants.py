@@ -51,9 +51,10 @@ def granted_truth(scene: Scene, grants: tuple[str, ...]) -> GrantedTruth | None:
     if "attributes" in grants:
         fields["objects"] = [GrantedObject(index=o.index, name=o.name, shape=o.shape, size=o.size, material=o.material,
                                            colour=o.colour, stackable=o.stackable, stack_base=o.stack_base,
-                                           pickupable=o.pickupable, position=o.position) for o in scene.objects]
+                                           pickupable=o.pickupable, position=o.position, bbox=o.bbox)
+                            for o in scene.objects]
     if "hidden" in grants:
-        fields["hidden"] = [HiddenProperties(index=o.index, weight_g=o.weight_g, stiffness=o.stiffness)
+        fields["hidden"] = [HiddenProperties(index=o.index, weight_g=o.weight_g, stiffness=o.stiffness, fill=o.fill)
                             for o in scene.objects]
     return GrantedTruth(**fields)
 

@@ -202,13 +202,13 @@ def make_shard(task: ShardTask) -> ShardResult:
 def ground_truth_of(scene: Scene) -> GroundTruth:
     return GroundTruth(scene_id=scene.scene_id, family=scene.family, template_id=scene.template_id,
                        program=scene.program, answer=scene.answer, goal=scene.goal, target=scene.target,
-                       hidden=[HiddenProperties(index=o.index, weight_g=o.weight_g, stiffness=o.stiffness)
+                       hidden=[HiddenProperties(index=o.index, weight_g=o.weight_g, stiffness=o.stiffness, fill=o.fill)
                                for o in scene.objects])
 
 
 def withhold(scene: Scene) -> Scene:
     """The public copy of a scene of a private split: no task ground truth, family, template or hidden property."""
-    objects = [o.model_copy(update={"weight_g": None, "stiffness": None}) for o in scene.objects]
+    objects = [o.model_copy(update={"weight_g": None, "stiffness": None, "fill": None}) for o in scene.objects]
     return scene.model_copy(update={"objects": objects, "family": "", "template_id": "", "program": [], "answer": [],
                                     "goal": "", "target": [], "ground_truth_withheld": True})
 
@@ -256,7 +256,8 @@ def _finish(out: Path, config: GenerateConfig, tasks: list[ShardTask], secret: b
                           first_index=t.start, sha256=sha256_file(path))
 
     manifest = Manifest(shopvrb2_version=shopvrb2.__version__, dataset=config.dataset, seed=config.seed,
-                        settings=config.recorded(), counts=split_counts(config.scenes, config.split_ratios),
+                        weight_profile=config.scene.weight_profile, settings=config.recorded(),
+                        counts=split_counts(config.scenes, config.split_ratios),
                         shards=[entry(t, t.path) for t in tasks if t.kind != "challenge"],
                         sequence_shards=[entry(t, t.sequence_path) for t in tasks if t.sequence_path is not None],
                         private_shards=[entry(t, t.private_path) for t in tasks if t.private_path is not None],

@@ -65,6 +65,9 @@ class SceneObject(Record):
                                    "public rows of a private split)")
     stiffness: float | None = Field(description="ground-truth contact stiffness in N/m (hidden from agents; None in "
                                     "the public rows of a private split)")
+    fill: float | None = Field(0.0, description="hidden fill fraction of a closed container (0-1; sets its mass, centre "
+                               "of mass and inertia); 0 for other objects (hidden from agents; None in the public rows of "
+                               "a private split)")
     movability: str
     stackable: bool
     stack_base: bool
@@ -146,6 +149,7 @@ class HiddenProperties(Record):
     index: int
     weight_g: float
     stiffness: float
+    fill: float = Field(0.0, description="hidden fill fraction of a closed container (see SceneObject.fill)")
 
 
 class GroundTruth(Record):
@@ -317,6 +321,7 @@ class GrantedObject(Record):
     stack_base: bool
     pickupable: bool
     position: Vec3 = Field(description="initial position, world frame (m)")
+    bbox: Vec3 = Field((0.0, 0.0, 0.0), description="extent along the object's own x, y, z axes (m)")
 
 
 class GrantedTruth(Record):

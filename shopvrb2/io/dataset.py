@@ -101,7 +101,8 @@ def load_episodes(root: Path | str, split: str = "test", images: bool = True) ->
 def with_ground_truth(scene: Scene, truth: GroundTruth) -> Scene:
     """A withheld public scene with its private ground truth (task and hidden properties) filled back in."""
     hidden = {h.index: h for h in truth.hidden}
-    objects = [o.model_copy(update={"weight_g": hidden[o.index].weight_g, "stiffness": hidden[o.index].stiffness})
+    objects = [o.model_copy(update={"weight_g": hidden[o.index].weight_g, "stiffness": hidden[o.index].stiffness,
+                                    "fill": hidden[o.index].fill})
                if o.index in hidden else o for o in scene.objects]
     fields = ("family", "template_id", "program", "answer", "goal", "target")
     return scene.model_copy(update={"objects": objects, **{f: getattr(truth, f) for f in fields}})

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from shopvrb2.errors import OutputDirError
 
-FORMAT_VERSION = "2.0"  # 2.0: private splits (reproducible / challenge), no wrist force in keyframes
+FORMAT_VERSION = "2.0"  # 2.0: private splits (reproducible / challenge), no wrist force in keyframes, hidden fill
 CARD_PATH = "README.md"
 MANIFEST_PATH = "manifest.json"
 JOB_PATH = ".shopvrb2-job.json"
