@@ -9,9 +9,9 @@ unloaded response, as a model learned on the public train split would give it). 
 the simulator's full-precision state finds the sag (the attack is real); on the protocol's observations it
 does no better than the appearance prior, which here (weights independent of appearance) is the mean.
 
-Known gap (an expected failure below): the held object's own pose. A held object slips in the grasp by an
-amount that grows with its weight (MuJoCo's soft contacts), a cue a camera would see as well; hiding it
-needs the grasp model of the measurement work (issue 14), not the protocol.
+The held object's own pose is checked too: before the measurement work (issue 14) was merged, its slip in
+the grasp grew with its weight and predicted it better than the prior (this test was an expected failure);
+on the merged physics it no longer does. Which of that work's changes removed the cue was not isolated.
 """
 
 from __future__ import annotations
@@ -119,8 +119,6 @@ def test_the_protocol_predicts_weight_no_better_than_the_prior(lifts):
         assert loo_rmse(protocol, weights, ridge) > 0.95 * prior, f"ridge {ridge}: the protocol leaks the weight"
 
 
-@pytest.mark.xfail(strict=True, reason="known gap: a held object slips in the grasp in proportion to its weight "
-                                      "(MuJoCo soft contacts); the grasp model must fix it, see the module docstring")
 def test_the_held_objects_pose_predicts_weight_no_better_than_the_prior(lifts):
     held, weights = _centred(lifts, 4)
     prior = loo_rmse(np.zeros((len(weights), 0)), weights, 1.0)

@@ -86,10 +86,13 @@ def test_the_test_split_withholds_its_ground_truth_in_a_private_file(small_datas
 
     test = [s for s in small_scenes if s.split == "test"]
     assert test and all(s.ground_truth_withheld and not s.program and not s.target and not s.family for s in test)
-    assert all(o.weight_g is None and o.stiffness is None for s in test for o in s.objects)
+    assert all(o.weight_g is None and o.stiffness is None and o.fill is None for s in test for o in s.objects), \
+        "a container's hidden fill gives its weight away"
     truth = load_ground_truth(small_dataset, "test")
     for scene in test:
         gt = truth[scene.scene_id]
+        restored = with_ground_truth(scene, gt).objects
+        assert [(o.weight_g, o.stiffness, o.fill) for o in restored] == [(h.weight_g, h.stiffness, h.fill) for h in gt.hidden]
         replay = execute(gt.program, graph_from_scene(with_ground_truth(scene, gt)))
         assert replay.nodes == gt.program and (replay.goal, replay.target, replay.answer) == (gt.goal, gt.target, gt.answer)
     train = [s for s in small_scenes if s.split == "train"]
