@@ -308,15 +308,9 @@ class VisibleObject(Record):
     colour: str
 
 
-class GrantedObject(Record):
+class GrantedObject(VisibleObject):
     """An object's catalog attributes and initial pose, opened by the ``attributes`` grant."""
 
-    index: int
-    name: str
-    shape: str
-    size: str
-    material: str
-    colour: str
     stackable: bool
     stack_base: bool
     pickupable: bool
