@@ -14,11 +14,14 @@ demo: setup
 	.venv/bin/shopvrb2 info $(DEMO)
 	.venv/bin/shopvrb2 show $(DEMO) --scene 0 --out $(DEMO)-scene_0.png
 	.venv/bin/shopvrb2 show $(DEMO) --scene 8 --out $(DEMO)-scene_8.png
-	rm -rf $(DEMO)-results
-	.venv/bin/shopvrb2 evaluate oracle --data $(DEMO) --split test --workers 2 --out $(DEMO)-results/oracle
-	.venv/bin/shopvrb2 evaluate random --data $(DEMO) --split test --workers 2 --out $(DEMO)-results/random
-	.venv/bin/shopvrb2 verify $(DEMO)-results/oracle --data $(DEMO) --workers 2
-	.venv/bin/shopvrb2 leaderboard $(DEMO)-results/oracle $(DEMO)-results/random --out $(DEMO)-results/site
+	rm -rf $(DEMO)-results && mkdir -p $(DEMO)-results
+	.venv/bin/shopvrb2 keygen --out $(DEMO)-results/organiser
+	.venv/bin/shopvrb2 evaluate oracle --data $(DEMO) --split test --workers 2 --sign-key $(DEMO)-results/organiser.key --out $(DEMO)-results/oracle
+	.venv/bin/shopvrb2 evaluate random --data $(DEMO) --split test --workers 2 --sign-key $(DEMO)-results/organiser.key --out $(DEMO)-results/random
+	.venv/bin/shopvrb2 verify $(DEMO)-results/oracle --data $(DEMO) --workers 2 --sign-key $(DEMO)-results/organiser.key
+	.venv/bin/shopvrb2 verify $(DEMO)-results/random --data $(DEMO) --workers 2 --sign-key $(DEMO)-results/organiser.key
+	.venv/bin/shopvrb2 leaderboard $(DEMO)-results/oracle $(DEMO)-results/random --out $(DEMO)-results/site \
+		--public-key $(DEMO)-results/organiser.pub --fingerprint $$(sha256sum $(DEMO)/manifest.json | cut -d' ' -f1)
 
 test: setup
 	.venv/bin/python -m pytest -q -n 2
