@@ -161,11 +161,9 @@ def observation_noise(seed: int) -> np.random.Generator:
 
 
 def observe(sim: Simulation, track: str, step: int, action: AgentAction | None, result: PrimitiveResult | None,
-            frames: KeyframeCamera | None, grants: tuple[str, ...] = (),
-            noise: np.random.Generator | None = None) -> Observation:
+            frames: KeyframeCamera | None, grants: tuple[str, ...], noise: np.random.Generator) -> Observation:
     """The keyframe observation of the track: the scene graph (state) or RGB-D (vision), with proprioception
     (no force reading: ``weigh`` is the only scale)."""
-    noise = noise if noise is not None else np.random.default_rng(step)
     robot = protocol_robot(sim.robot_state(), noise)
     if track == "state":
         return Observation(step=step, track=track, sim_time=round(sim.sim_time, 4), robot=robot,
