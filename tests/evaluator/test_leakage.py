@@ -9,9 +9,12 @@ unloaded response, as a model learned on the public train split would give it). 
 the simulator's full-precision state finds the sag (the attack is real); on the protocol's observations it
 does no better than the appearance prior, which here (weights independent of appearance) is the mean.
 
-The held object's own pose is checked too: before the measurement work (issue 14) was merged, its slip in
-the grasp grew with its weight and predicted it better than the prior (this test was an expected failure);
-on the merged physics it no longer does. Which of that work's changes removed the cue was not isolated.
+The held object's own pose is checked too. In the true state it weighs the object: it creeps down in the
+grasp (MuJoCo's soft contacts) and sinks with the arm, by amounts that grow with its weight, and its
+height after ``lift`` predicts the weight far better than the prior (correlation about -0.75). The
+protocol reports a held object rigidly attached to the *reported* hand (:mod:`shopvrb2.evaluator.held`),
+so it carries the hand's noise and nothing more; before that, its height after ``lift`` (1 mm of noise)
+reached 0.72 of the prior's error.
 """
 
 from __future__ import annotations
@@ -52,8 +55,10 @@ def _features(robot_before, robot_after, steps: list[int], sim_time: float) -> l
 
 
 def _held(before, after) -> list[float]:
-    """The held object's rise during ``lift`` relative to the hand's (its slip in the grasp)."""
-    return [after[1].position[2] - before[1].position[2] - (after[0].eef_position[2] - before[0].eef_position[2])]
+    """The held object during ``lift``: its rise relative to the hand's (its slip in the grasp), its own
+    rise, and its height after it."""
+    rise = after[1].position[2] - before[1].position[2]
+    return [rise - (after[0].eef_position[2] - before[0].eef_position[2]), rise, after[1].position[2]]
 
 
 def _centred(rows: list, column: int) -> tuple[np.ndarray, np.ndarray]:
@@ -100,7 +105,8 @@ def lifts(small_dataset):
                 protocol = _features(seen[-2].robot, seen[-1].robot, steps, seen[-1].sim_time)
                 raw = _features(states[-2][0], states[-1][0], steps, seen[-1].sim_time)
                 held = _held((seen[-2].robot, seen[-2].objects[obj.index]), (seen[-1].robot, seen[-1].objects[obj.index]))
-                rows.append(((scene.scene_id, obj.index), weight, protocol, raw, held))
+                true_held = _held((states[-2][0], states[-2][1][obj.index]), (states[-1][0], states[-1][1][obj.index]))
+                rows.append(((scene.scene_id, obj.index), weight, protocol, raw, held, true_held))
     assert len(rows) >= 60, "too few successful lifts to fit anything"
     return rows
 
@@ -119,7 +125,16 @@ def test_the_protocol_predicts_weight_no_better_than_the_prior(lifts):
         assert loo_rmse(protocol, weights, ridge) > 0.95 * prior, f"ridge {ridge}: the protocol leaks the weight"
 
 
+def test_the_held_objects_true_pose_would_weigh_it(lifts):
+    held, weights = _centred(lifts, 5)
+    prior = loo_rmse(np.zeros((len(weights), 0)), weights, 1.0)
+    assert min(loo_rmse(held[:, [k]], weights, 1.0) for k in range(held.shape[1])) < 0.8 * prior, \
+        "the slip and sag of a held object are the attack the protocol must hide"
+
+
 def test_the_held_objects_pose_predicts_weight_no_better_than_the_prior(lifts):
     held, weights = _centred(lifts, 4)
     prior = loo_rmse(np.zeros((len(weights), 0)), weights, 1.0)
-    assert loo_rmse(held, weights, 1.0) > 0.95 * prior
+    for columns in ([0], [1], [2], [0, 1, 2]):
+        for ridge in (1.0, 10.0):
+            assert loo_rmse(held[:, columns], weights, ridge) > 0.95 * prior, f"held-object features {columns} leak the weight"
