@@ -174,7 +174,7 @@ def main() -> None:
         shutil.rmtree(scratch)
     medians = {name: statistics.median(t) for name, t in times.items()}
     report = {
-        "command": "nice -n 15 .venv/bin/python bench/integrity.py " + " ".join(sys.argv[1:]),
+        "command": ".venv/bin/python bench/integrity.py " + " ".join(sys.argv[1:]),
         "episodes": args.episodes, "repeats": args.repeats, "workers": 1, "agent": args.agent,
         "concurrent": args.concurrent,
         "sandbox_available": sandbox_unavailable() or "yes",

@@ -21,7 +21,6 @@ import numpy as np
 from shopvrb2.evaluator.codes import GIVE_UP_CODES, ExitCode
 from shopvrb2.evaluator.disturb import Disturbance
 from shopvrb2.evaluator.grants import granted_truth
-from shopvrb2.evaluator.held import HeldObjects
 from shopvrb2.evaluator.protocol import MalformedAction, parse_action
 from shopvrb2.generators.demonstrations import KeyframeCamera
 from shopvrb2.records import (
@@ -162,16 +161,13 @@ def observation_noise(seed: int) -> np.random.Generator:
 
 
 def observe(sim: Simulation, track: str, step: int, action: AgentAction | None, result: PrimitiveResult | None,
-            frames: KeyframeCamera | None, grants: tuple[str, ...], noise: np.random.Generator,
-            held: HeldObjects) -> Observation:
+            frames: KeyframeCamera | None, grants: tuple[str, ...], noise: np.random.Generator) -> Observation:
     """The keyframe observation of the track: the scene graph (state) or RGB-D (vision), with proprioception
-    (no force reading: ``weigh`` is the only scale; a held object moves rigidly with the reported hand)."""
-    true_robot = sim.robot_state()
-    robot = protocol_robot(true_robot, noise)
+    (no force reading: ``weigh`` is the only scale)."""
+    robot = protocol_robot(sim.robot_state(), noise)
     if track == "state":
-        objects = protocol_objects(held.attach(true_robot, robot, sim.object_states()), noise)
         return Observation(step=step, track=track, sim_time=round(sim.sim_time, 4), robot=robot,
-                           last_action=action, result=result, objects=objects)
+                           last_action=action, result=result, objects=protocol_objects(sim.object_states(), noise))
     rgb, depth = frames.frames() if frames is not None else (b"", b"")  # no frames: a replay needs none
     return Observation(step=step, track=track, sim_time=round(sim.sim_time, 4), robot=robot,
                        last_action=action, result=result, rgb=rgb, depth=depth,
@@ -278,7 +274,7 @@ def run_episode(sim: Simulation, scene: Scene, agent: AgentLink, *, track: str, 
     tally = _Episode()
     tally.digest.update(sim.state_digest())
     code, detail = _loop(sim, scene, agent, track, agent_seed, budgets, disturbance, frames, grants, tally,
-                         on_keyframe or (lambda: None), observation_noise(seed), HeldObjects())
+                         on_keyframe or (lambda: None), observation_noise(seed))
     if disturbance is not None:
         disturbance.finish(sim)
         detail = f"{detail} [{disturbance.note or 'not triggered'}]"
@@ -291,11 +287,11 @@ def run_episode(sim: Simulation, scene: Scene, agent: AgentLink, *, track: str, 
 
 
 def _loop(sim, scene, agent, track, agent_seed, budgets, disturbance, frames, grants, tally,
-          on_keyframe, noise, held) -> tuple[ExitCode, str]:
+          on_keyframe, noise) -> tuple[ExitCode, str]:
     try:
         agent.reset(episode_info(scene, track, agent_seed, budgets, grants))
         on_keyframe()
-        observation = observe(sim, track, 0, None, None, frames, grants, noise, held)
+        observation = observe(sim, track, 0, None, None, frames, grants, noise)
         for step in range(1, budgets.max_primitives + 2):
             try:
                 action = parse_action(agent.act(observation), track)
@@ -332,7 +328,7 @@ def _loop(sim, scene, agent, track, agent_seed, budgets, disturbance, frames, gr
             if result.reason == "timeout":
                 return ExitCode.EXECUTION_ERROR, f"{action} did not finish in its step budget"
             on_keyframe()
-            observation = observe(sim, track, step, action, result, frames, grants, noise, held)
+            observation = observe(sim, track, step, action, result, frames, grants, noise)
         return ExitCode.TIMEOUT, f"{budgets.max_primitives} primitives used"
     except AgentFailure as failure:
         return failure.code, failure.detail

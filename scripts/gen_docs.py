@@ -115,7 +115,7 @@ FIELD_NOTES = {
         "last_action": "the action that led here (None at step 0)", "last_action.kind": "primitive, answer, done or give_up",
         "result.success": "whether the primitive did what it should",
         "objects[]": "state track: one per object, in index order (empty on the vision track)",
-        "objects[].index": "the object's index", "objects[].position": "object origin (bottom centre), world frame (m); an object in the gripper moves rigidly with the reported hand",
+        "objects[].index": "the object's index", "objects[].position": "object origin (bottom centre), world frame (m)",
         "objects[].aabb_min": "world-frame bounding box, lower corner (m)", "objects[].aabb_max": "upper corner (m)",
         "rgb": "vision track: PNG of the scene camera, camera.width x camera.height, RGB (cv2 decodes it as BGR)",
         "depth": "vision track: 16-bit PNG, depth along the optical axis in millimetres, 0 = no hit "

@@ -1,4 +1,5 @@
-"""Leakage: nothing the protocol returns, except a measurement, predicts an object's weight.
+"""Leakage: the protocol's proprioception, control steps and timings do not predict an object's weight;
+the held object's own pose does, coarsely (bounded below).
 
 The design is counterfactual, so appearance cannot confound it: the same objects of real scenes are lifted
 again and again with only their mass changed (drawn at random, 40–600 g; every run its own episode seed),
@@ -9,12 +10,13 @@ unloaded response, as a model learned on the public train split would give it). 
 the simulator's full-precision state finds the sag (the attack is real); on the protocol's observations it
 does no better than the appearance prior, which here (weights independent of appearance) is the mean.
 
-The held object's own pose is checked too. In the true state it weighs the object: it creeps down in the
-grasp (MuJoCo's soft contacts) and sinks with the arm, by amounts that grow with its weight, and its
-height after ``lift`` predicts the weight far better than the prior (correlation about -0.75). The
-protocol reports a held object rigidly attached to the *reported* hand (:mod:`shopvrb2.evaluator.held`),
-so it carries the hand's noise and nothing more; before that, its height after ``lift`` (1 mm of noise)
-reached 0.72 of the prior's error.
+The held object's own pose is a physical weight cue that the protocol does not hide: it creeps down in
+the grasp (MuJoCo's soft contacts), sinks with the arm and shifts between the fingers, by amounts that
+grow with its weight, and its height after ``lift`` predicts the weight with about 0.7 of the prior's
+error. Hiding it (reporting a held object rigidly attached to the reported hand) was tried and withdrawn:
+the grasp offset really changes while carrying, so agents that align a carried object with its target
+looped (the docs' state agent fell from 199/200 to 957/1000). The cue needs the same lift as ``weigh``
+and is far too coarse to answer a query: the test bounds it there.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from shopvrb2.evaluator.protocol import done, primitive
 from shopvrb2.evaluator.runner import InProcessAgent, run_episode
 from shopvrb2.io.dataset import load_episodes
 from shopvrb2.records import Observation
+from shopvrb2.sim.checks import weight_tolerance_g
 from shopvrb2.sim.simulation import Simulation
 from shopvrb2.world.assembly import build_world
 
@@ -132,9 +135,9 @@ def test_the_held_objects_true_pose_would_weigh_it(lifts):
         "the slip and sag of a held object are the attack the protocol must hide"
 
 
-def test_the_held_objects_pose_predicts_weight_no_better_than_the_prior(lifts):
+def test_the_held_objects_pose_is_far_too_coarse_to_replace_weigh(lifts):
     held, weights = _centred(lifts, 4)
-    prior = loo_rmse(np.zeros((len(weights), 0)), weights, 1.0)
-    for columns in ([0], [1], [2], [0, 1, 2]):
-        for ridge in (1.0, 10.0):
-            assert loo_rmse(held[:, columns], weights, ridge) > 0.95 * prior, f"held-object features {columns} leak the weight"
+    best = min(loo_rmse(held[:, columns], weights, ridge) for columns in ([0], [1], [2], [0, 1, 2]) for ridge in (1.0, 10.0))
+    worst_tolerance = max(weight_tolerance_g(w) for w in weights)
+    assert best > 0.5 * loo_rmse(np.zeros((len(weights), 0)), weights, 1.0)
+    assert best > 10 * worst_tolerance, "the held object's pose would answer weight queries without weigh"
