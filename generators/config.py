@@ -69,6 +69,9 @@ class GenerateConfig(BaseModel):
                             "lossless PNG; depth is always 16-bit PNG and masks COCO RLE")
     keyframe_jpeg_quality: int = Field(95, ge=50, le=100)
     scene: SceneSettings = SceneSettings()
+    levels: tuple[str, ...] = Field((), description="generalisation levels (templates/heldout/levels.yaml): one "
+                                                    "private test split each, after the i.i.d. splits")
+    level_episodes: int = Field(100, gt=0, description="episodes per family of each level split")
 
     @model_validator(mode="after")
     def _shard_fits(self) -> GenerateConfig:
@@ -87,6 +90,28 @@ class GenerateConfig(BaseModel):
         resolve_families(v)  # raises with the known names
         return v
 
+    @field_validator("levels")
+    @classmethod
+    def _known_levels(cls, v: tuple[str, ...]) -> tuple[str, ...]:
+        from shopvrb2.generators.levels import resolve_levels
+
+        return tuple(level.name for level in resolve_levels(",".join(v)))  # canonical names, in level order
+
+    @model_validator(mode="after")
+    def _levels_fit(self) -> GenerateConfig:
+        if self.levels and self.dataset != "shop-vrb2":
+            raise ValueError(f"--levels are defined for shop-vrb2, not {self.dataset}")
+        if "heldout_phrasings" in self.levels:
+            from shopvrb2.generators.phrasings import heldout_phrasings
+            from shopvrb2.generators.templates import resolve_families
+
+            frames = heldout_phrasings()["texts"]
+            missing = [t.family for t in resolve_families(self.families) if t.family not in frames]
+            if missing:
+                raise ValueError(f"level heldout_phrasings has no held-out frames for {', '.join(missing)} "
+                                 "(templates/heldout/phrasings.yaml); leave the level or the family out")
+        return self
+
     @field_validator("dataset")
     @classmethod
     def _known_dataset(cls, v: str) -> str:
@@ -100,12 +125,20 @@ class GenerateConfig(BaseModel):
             raise ValueError(f"split ratios must be non-negative and not all zero, got {v}")
         return v
 
+    @property
+    def split_names(self) -> tuple[str, ...]:
+        """train, val, test, then the level splits."""
+        return (*SPLITS, *self.levels)
+
     def split_kind(self, split: str) -> str:
-        """``public``, ``reproducible`` (private, regenerable from the public seed) or ``challenge`` (from the secret)."""
+        """``public``, ``reproducible`` (private, regenerable from the public seed) or ``challenge`` (from the secret).
+        A level split is a test split: published as ``test`` is."""
+        if split in self.levels:
+            split = "test"
         if split not in self.private_splits:
             return "public"
         return "challenge" if self.secret_id else "reproducible"
 
     def recorded(self) -> dict:
         """The settings that determine the output bytes (stored in the manifest, checked on resume)."""
-        return self.model_dump(mode="json")
+        return self.model_dump(mode="json", exclude=None if self.levels else {"levels", "level_episodes"})

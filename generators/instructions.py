@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -97,9 +98,10 @@ def _well_posed(template: Template, binding: dict, result: ExecutionResult, grap
 
 
 def valid_bindings(template: Template, graph: list[GraphObject], priors: list | None = None,
-                   ) -> list[tuple[dict, ExecutionResult]]:
+                   keep: Callable[[ExecutionResult], bool] | None = None) -> list[tuple[dict, ExecutionResult]]:
     """Every binding of ``template`` on ``graph`` whose program runs to a well-posed task, in a fixed order;
-    with ``priors`` (:mod:`shopvrb2.generators.balance`), only those whose answer appearance does not decide."""
+    with ``priors`` (:mod:`shopvrb2.generators.balance`), only those whose answer appearance does not decide;
+    with ``keep``, only the tasks it keeps (a level's requirement, generators/levels.py)."""
     from shopvrb2.generators.balance import appearance_decides
 
     options: list[list] = []
@@ -112,7 +114,8 @@ def valid_bindings(template: Template, graph: list[GraphObject], priors: list | 
         if len(set(singles)) != len(singles):
             continue
         result = execute(build_program(template, binding), graph)
-        if _well_posed(template, binding, result, graph) and not (priors and appearance_decides(result, priors)):
+        if (_well_posed(template, binding, result, graph) and not (priors and appearance_decides(result, priors))
+                and (keep is None or keep(result))):
             found.append((binding, result))
     return found
 
@@ -129,10 +132,11 @@ def _slots(template: Template, binding: dict, rng: np.random.Generator) -> dict[
 
 
 def generate_instruction(template: Template, graph: list[GraphObject], rng: np.random.Generator,
-                         priors: list | None = None) -> Instruction | None:
+                         priors: list | None = None, keep: Callable[[ExecutionResult], bool] | None = None,
+                         ) -> Instruction | None:
     """One instruction of ``template`` for the ground-truth ``graph``, or None if the family cannot be
     instantiated on it (the scene generator then samples another object set)."""
-    candidates = valid_bindings(template, graph, priors)
+    candidates = valid_bindings(template, graph, priors, keep)
     if not candidates:
         return None
     binding, result = candidates[int(rng.integers(len(candidates)))]

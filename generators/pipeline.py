@@ -21,6 +21,7 @@ import pyarrow.parquet as pq
 import shopvrb2
 from shopvrb2.errors import InvalidInputError
 from shopvrb2.generators.config import SPLITS, GenerateConfig, SceneSettings
+from shopvrb2.generators.levels import level_entries, level_of, policy_for, resolve_levels, reword
 from shopvrb2.generators.secret import derive_key, derive_seed, secret_id
 from shopvrb2.generators.templates import resolve_families
 from shopvrb2.io.layout import (
@@ -70,7 +71,7 @@ class ShardTask:
         """Where the demonstrations of this shard go (None without sequences)."""
         if not self.config.sequences:
             return None
-        private = self.split in self.config.private_splits
+        private = self.kind != "public"
         return sequence_path(self.path.parent.parent, self.split, self.index, self.count, private=private)
 
 
@@ -117,13 +118,19 @@ def split_counts(total: int, ratios: tuple[float, float, float]) -> dict[str, in
     return dict(zip(SPLITS, counts, strict=True))
 
 
+def all_counts(config: GenerateConfig) -> dict[str, int]:
+    """Scenes per split: the i.i.d. splits by ratio, then ``level_episodes`` per family for each level."""
+    per_level = config.level_episodes * len(resolve_families(config.families))
+    return {**split_counts(config.scenes, config.split_ratios), **dict.fromkeys(config.levels, per_level)}
+
+
 def plan(config: GenerateConfig, out: Path, secret: bytes | None = None) -> list[ShardTask]:
-    """Shard tasks in index order: train scenes first, then val, then test. A challenge split draws from
-    seeds derived from ``secret``, and its scene rows go under private/."""
+    """Shard tasks in index order: train scenes first, then val, then test, then the level splits. A
+    challenge split draws from seeds derived from ``secret``, and its scene rows go under private/."""
     if config.secret_id and (secret is None or secret_id(secret) != config.secret_id):
         raise InvalidInputError("this job's challenge splits need the organiser's secret (--secret FILE) it was started with")
     tasks, start = [], 0
-    for split, n in split_counts(config.scenes, config.split_ratios).items():
+    for split, n in all_counts(config).items():
         count = math.ceil(n / config.shard_size)
         challenge = config.split_kind(split) == "challenge"
         scene_seed = derive_seed(secret, config.dataset, split, "scenes") if challenge else config.seed
@@ -146,14 +153,14 @@ def _shard_done(task: ShardTask) -> bool:
         return False
 
 
-@lru_cache(maxsize=2)
+@lru_cache(maxsize=4)
 def _generator(dataset: str, settings: SceneSettings):
     from shopvrb2.generators.scenes import SceneGenerator
 
     return SceneGenerator(dataset, settings)
 
 
-@lru_cache(maxsize=2)
+@lru_cache(maxsize=4)
 def _demonstrator(dataset: str, settings: SceneSettings, keyframe_size: tuple[int, int], rgb_format: str,
                   jpeg_quality: int):
     from shopvrb2.generators.demonstrations import KeyframeCamera
@@ -173,7 +180,7 @@ def _write_demonstrations(task: ShardTask, scenes: list[Scene]) -> list[str]:
     from shopvrb2.generators.demonstrations import demonstrate
 
     config = task.config
-    sim, camera = _demonstrator(config.dataset, config.scene, config.keyframe_size, config.keyframe_format,
+    sim, camera = _demonstrator(config.dataset, _settings(task), config.keyframe_size, config.keyframe_format,
                                 config.keyframe_jpeg_quality)
     demos = [demonstrate(sim, s, episode_seed(task.demo_seed, s.index), camera) for s in scenes]
     write_shard(task.sequence_path, [k for d in demos for k in d.keyframes], Keyframe)
@@ -187,16 +194,27 @@ def make_shard(task: ShardTask) -> ShardResult:
     implies the rest of its files.
     """
     t0 = time.perf_counter()
-    generator = _generator(task.config.dataset, task.config.scene)
+    generator = _generator(task.config.dataset, _settings(task))
     templates = resolve_families(task.config.families)
-    scenes = [generator.make(i, task.scene_seed, task.split, templates[(i - task.split_start) % len(templates)])
+    levels = resolve_levels(",".join(task.config.levels))
+    policy = policy_for(task.split, levels)
+    scenes = [generator.make(i, task.scene_seed, task.split, templates[(i - task.split_start) % len(templates)], policy)
               for i in range(task.start, task.stop)]
+    level = level_of(task.split, levels)
+    if level is not None and level.kind == "phrasings":
+        scenes = [reword(s, task.scene_seed) for s in scenes]
     outcomes = _write_demonstrations(task, scenes) if task.sequence_path is not None else []
     if task.private_path is not None:  # written first: a public shard on disk implies its private one
         write_shard(task.private_path, [ground_truth_of(s) for s in scenes], GroundTruth)
         scenes = [withhold(s) for s in scenes]
     write_shard(task.path, scenes)
     return ShardResult(task, time.perf_counter() - t0, [s.attempts for s in scenes], outcomes)
+
+
+def _settings(task: ShardTask) -> SceneSettings:
+    """The scene settings of a task's split (a level may change them, e.g. more objects)."""
+    level = level_of(task.split, resolve_levels(",".join(task.config.levels)))
+    return level.settings(task.config.scene) if level is not None else task.config.scene
 
 
 def ground_truth_of(scene: Scene) -> GroundTruth:
@@ -233,7 +251,7 @@ def generate(config: GenerateConfig, out: Path, *, workers: int = 1, executor: s
     for stale in [*(out / DATA_DIR).glob(".*.tmp"), *(out / PRIVATE_DIR).glob(".*.tmp"), *(out / "sequences").glob(".*.tmp")]:
         stale.unlink()  # a temp file left by a killed worker
     todo = [t for t in tasks if not _shard_done(t)]
-    summary = GenerationSummary(out, split_counts(config.scenes, config.split_ratios))
+    summary = GenerationSummary(out, all_counts(config))
     summary.skipped = sum(t.stop - t.start for t in tasks) - sum(t.stop - t.start for t in todo)
     if on_start:
         on_start(sum(t.stop - t.start for t in todo), summary.skipped)
@@ -257,13 +275,13 @@ def _finish(out: Path, config: GenerateConfig, tasks: list[ShardTask], secret: b
 
     manifest = Manifest(shopvrb2_version=shopvrb2.__version__, dataset=config.dataset, seed=config.seed,
                         weight_profile=config.scene.weight_profile, settings=config.recorded(),
-                        counts=split_counts(config.scenes, config.split_ratios),
+                        counts=all_counts(config), levels=level_entries(config),
                         shards=[entry(t, t.path) for t in tasks if t.kind != "challenge"],
                         sequence_shards=[entry(t, t.sequence_path) for t in tasks if t.sequence_path is not None],
                         private_shards=[entry(t, t.private_path) for t in tasks if t.private_path is not None],
                         private_scene_shards=[entry(t, t.path) for t in tasks if t.kind == "challenge"],
-                        split_kinds={split: config.split_kind(split) for split in SPLITS})
-    challenge = [split for split in SPLITS if config.split_kind(split) == "challenge"]
+                        split_kinds={split: config.split_kind(split) for split in config.split_names})
+    challenge = [split for split in config.split_names if config.split_kind(split) == "challenge"]
     if challenge:
         keys = {split: derive_key(secret, config.dataset, split, "evaluation") for split in challenge}
         atomic_write_text(out / CHALLENGE_KEYS_PATH, json.dumps(keys, indent=2, sort_keys=True) + "\n")

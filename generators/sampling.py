@@ -6,6 +6,7 @@ Everything here is a pure function of a ``numpy.random.Generator``; no global RN
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,10 +42,12 @@ def _with_hidden(draw: ObjectDraw, weight_g: float, stiffness: float, fill: floa
                       stiffness, fill)
 
 
-def sample_objects(object_set: ObjectSet, world: World, count: int, rng: np.random.Generator) -> list[ObjectDraw]:
+def sample_objects(object_set: ObjectSet, world: World, count: int, rng: np.random.Generator,
+                   allowed: Callable[[ObjectSpec, str, str], bool] | None = None) -> list[ObjectDraw]:
     """Draw ``count`` objects with the SHOP-VRB2 attribute rules (model uniform with replacement).
 
-    A variant is drawn again when the scene already uses every pooled copy of it.
+    A variant is drawn again when the scene already uses every pooled copy of it, or when ``allowed``
+    (spec, material, colour) refuses its appearance (a held-out combination, generators/levels.py).
     """
     used: dict[tuple[str, str], int] = {}
     draws: list[ObjectDraw] = []
@@ -56,6 +59,8 @@ def sample_objects(object_set: ObjectSet, world: World, count: int, rng: np.rand
         if spec.alternative is not None and rng.random() < 0.5:
             appearance = spec.alternative
         colour = palette_colour if appearance.colour == PALETTE_COLOUR else appearance.colour
+        if allowed is not None and not allowed(spec, appearance.material, colour):
+            continue
         copies = world.slots_by_variant[(spec.key, size)]
         n_used = used.get((spec.key, size), 0)
         if n_used >= len(copies):

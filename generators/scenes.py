@@ -19,6 +19,7 @@ from shopvrb2.errors import PlacementError
 from shopvrb2.generators.balance import prior_of
 from shopvrb2.generators.config import SceneSettings
 from shopvrb2.generators.instructions import Instruction, generate_instruction, valid_bindings
+from shopvrb2.generators.levels import SamplingPolicy
 from shopvrb2.generators.sampling import ObjectDraw, place, sample_hidden_properties, sample_objects
 from shopvrb2.generators.templates import Template
 from shopvrb2.programs.executor import GraphObject
@@ -81,8 +82,10 @@ class SceneGenerator:
 
     # -- the pipeline -----------------------------------------------------------------------------
 
-    def make(self, index: int, seed: int, split: str, template: Template | None = None) -> Scene:
-        """Generate scene ``index``, posing ``template``'s task on it when one is given.
+    def make(self, index: int, seed: int, split: str, template: Template | None = None,
+             policy: SamplingPolicy | None = None) -> Scene:
+        """Generate scene ``index``, posing ``template``'s task on it when one is given; ``policy`` (a
+        generalisation level's, generators/levels.py) refuses or requires some attribute combinations.
 
         The scene is sampled conditioned on the family: an object set on which the family cannot be posed
         (no valid binding) is replaced, so every scene gets its instruction and no family is dropped.
@@ -96,7 +99,7 @@ class SceneGenerator:
         for attempt in range(s.max_attempts):
             rng = scene_rng(seed, index, attempt + 1)
             if draws is None or attempt % PLACEMENTS_PER_OBJECT_SET == 0:
-                draws, rejected = self._draw_objects(count, template, rng)
+                draws, rejected = self._draw_objects(count, template, rng, policy)
                 resamples += rejected
             poses = place(draws, self.world, s, rng)
             if poses is None or not self._settle(draws, poses):
@@ -110,7 +113,8 @@ class SceneGenerator:
             if template is not None:
                 settled = [replace(o, y=float(object_pose(self.world, self.data, d.slot)[0][1]))
                            for o, d in zip(_graph_of(draws), draws, strict=True)]
-                instruction = generate_instruction(template, settled, rng, self._priors(draws))
+                keep = (lambda r, g=settled: policy.keeps(r, g)) if policy else None
+                instruction = generate_instruction(template, settled, rng, self._priors(draws), keep)
                 if instruction is None:  # a table-part family that the settled layout cannot pose
                     draws, resamples = None, resamples + 1
                     continue
@@ -122,16 +126,23 @@ class SceneGenerator:
             "Fixes: 1. widen --x-range/--y-range; 2. lower --margin or --min-weight-gap; 3. raise max_attempts"
         )
 
-    def _draw_objects(self, count: int, template: Template | None, rng: np.random.Generator):
+    def _draw_objects(self, count: int, template: Template | None, rng: np.random.Generator,
+                      policy: SamplingPolicy | None = None):
         """An object set (with weights) on which ``template`` can be posed, and how many sets were rejected.
 
         Families without table parts are checked here, before any physics; the rest after settling.
         """
+        allowed = policy.allowed if policy else None
         for rejected in range(MAX_OBJECT_SETS):
-            draws = sample_hidden_properties(sample_objects(self.world.object_set, self.world, count, rng), self.settings, rng)
+            objects = sample_objects(self.world.object_set, self.world, count, rng, allowed)
+            if policy and not policy.accepts(_graph_of(objects)):
+                continue
+            draws = sample_hidden_properties(objects, self.settings, rng)
             if draws is None:
                 continue
-            if template is None or template.uses_table_part or valid_bindings(template, _graph_of(draws), self._priors(draws)):
+            graph = _graph_of(draws)
+            keep = (lambda r, g=graph: policy.keeps(r, g)) if policy else None
+            if template is None or template.uses_table_part or valid_bindings(template, graph, self._priors(draws), keep):
                 return draws, rejected
         what = f"family {template.family!r} could not be posed on" if template else "no admissible weights for"
         raise PlacementError(

@@ -84,6 +84,7 @@ GENERATE_EXAMPLES = """
   shopvrb2 generate --dataset ycb-vrb               # the 30 YCB-VRB scenes
   shopvrb2 generate --scenes 12000 --workers 8 --resolution 848x480
   shopvrb2 generate --scenes 120 --families +stiffness --out stiff   # adds the stiffness families
+  shopvrb2 generate --scenes 1200 --levels all --level-episodes 20   # adds the generalisation-level test splits
 
 Rerun the same command after an interruption: finished shards are kept and the job resumes.
 """
@@ -105,6 +106,8 @@ def generate(
     keyframe_format: Annotated[str, typer.Option(help="Keyframe RGB encoding: jpeg (quality 95) or png (lossless; slower, 4x the bytes). Depth is always 16-bit PNG.")] = "jpeg",
     secret: Annotated[Path | None, typer.Option(help="The organiser's secret file: the private (test) split becomes a challenge split drawn from it, with no public rows. Without it the test split is reproducible from the public seed.")] = None,
     weights: Annotated[str, typer.Option("--weights", help="Hidden-property profile: default (contents, wall and density variation, soft/firm variants; tasks balanced against appearance) or muble (the original SHOP-VRB2 rule, for comparison with the paper).")] = "default",
+    levels: Annotated[str, typer.Option("--levels", help="Generalisation levels to add as private test splits: all, or a comma list of names or numbers (docs/levels.md). Held-out combinations are then kept out of train, val and test.")] = "",
+    level_episodes: Annotated[int, typer.Option("--level-episodes", help="Episodes per family of each level split.")] = 100,
 ) -> None:
     """Generate scenes (sample, place, settle in MuJoCo, render RGB-D + masks) into Parquet splits."""
     from shopvrb2.catalog import OBJECT_SETS
@@ -121,7 +124,8 @@ def generate(
         split_ratios=_parse_ratios(split_ratios) if split_ratios else DEFAULT_SPLIT_RATIOS[dataset],
         shard_size=shard_size, families=families, sequences=sequences,
         scene=SceneSettings(width=width, height=height, weight_profile=_weight_profile(weights)),
-        keyframe_format=keyframe_format,
+        keyframe_format=keyframe_format, levels=tuple(p for p in levels.split(",") if p.strip()),
+        level_episodes=level_episodes,
     )
     n_workers = _workers(workers)
     out = out or Path("shopvrb2-data") / dataset
@@ -159,6 +163,9 @@ def info(root: DirArg, format: FormatOpt = "human") -> None:
     kinds = stats["split_kinds"]
     console.print("splits: " + ", ".join(f"{k} {v}" + (f" ({kinds[k]})" if kinds[k] != "public" else "")
                                          for k, v in stats["splits"].items()))
+    for level in stats["levels"]:
+        console.print(f"level {level['number']} [bold]{level['name']}[/bold] ({level['title']}): {level['held_out']}",
+                      highlight=False)
     console.print("objects per scene: " + ", ".join(f"{k}: {v}" for k, v in stats["objects_per_scene"].items())
                   + "   table halves: " + ", ".join(f"{k} {v}" for k, v in stats["table_halves"].items())
                   + f"   re-sampled: {stats['resampled_fraction']:.1%}")

@@ -23,7 +23,8 @@ from pathlib import Path
 
 from shopvrb2.errors import OutputDirError
 
-FORMAT_VERSION = "2.0"  # 2.0: private splits (reproducible / challenge), no wrist force in keyframes, hidden fill
+FORMAT_VERSION = "2.1"  # 2.0: private splits (reproducible / challenge), no wrist force in keyframes, hidden fill;
+# 2.1: generalisation-level test splits (manifest "levels")
 CARD_PATH = "README.md"
 MANIFEST_PATH = "manifest.json"
 JOB_PATH = ".shopvrb2-job.json"

@@ -20,6 +20,17 @@ class ShardEntry(BaseModel):
     sha256: str
 
 
+class LevelEntry(BaseModel):
+    """A generalisation level of the dataset: its test split and how it was held out (docs/levels.md)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    name: str  # the split
+    number: int
+    title: str
+    held_out: str
+    episodes_per_family: int
+
+
 class Manifest(BaseModel):
     """Deterministic description of a dataset folder (no timestamps: same seed → same bytes)."""
 
@@ -36,6 +47,7 @@ class Manifest(BaseModel):
     sequence_shards: list[ShardEntry] = []  # oracle demonstrations (Keyframe rows); private splits' under private/
     private_scene_shards: list[ShardEntry] = []  # challenge splits: the scene rows, only under private/
     split_kinds: dict[str, str] = {}  # split → public, reproducible (private, from the public seed) or challenge
+    levels: list[LevelEntry] = []  # generalisation-level splits (generate --levels), in level order
 
     def split_kind(self, split: str) -> str:
         """How ``split`` is published: public, reproducible or challenge."""

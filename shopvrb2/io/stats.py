@@ -62,6 +62,7 @@ def dataset_stats(root: Path | str) -> dict:
         "format_version": manifest.format_version,
         "splits": manifest.counts,
         "split_kinds": {split: manifest.split_kind(split) for split in manifest.counts},
+        "levels": [level.model_dump() for level in manifest.levels],
         "scenes": sum(manifest.counts.values()),
         "shards": len(manifest.shards),
         "objects_per_scene": dict(sorted(per_scene.items())),

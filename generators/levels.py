@@ -1,0 +1,176 @@
+"""Generalisation levels: extra test splits, each defined in ``templates/heldout/levels.yaml``, that hold
+something out of every other split (attribute combinations, phrasings) or change the scenes (clutter).
+
+A level is a private test split named after it. :func:`policy_for` says how a split's object sets are
+drawn when levels are generated: the held-out combinations are redrawn in every split but their own level,
+whose scenes must hold one that the task refers to.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+from importlib import resources
+from pathlib import Path
+from typing import Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from shopvrb2.catalog import PALETTE, PALETTE_COLOUR, ObjectSpec, get_object_set
+from shopvrb2.errors import InvalidInputError, TemplateError
+from shopvrb2.generators.config import SceneSettings
+from shopvrb2.io.manifest import LevelEntry
+from shopvrb2.records import Scene
+
+LEVELS_PATH = "heldout/levels.yaml"
+Combo = tuple[str, str, str]  # (object name, material, colour)
+
+
+class Combination(BaseModel):
+    """Palette colours held out for one (object name, material)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    name: str
+    material: str
+    colours: tuple[str, ...] = Field(min_length=1)
+
+
+class Level(BaseModel):
+    """One generalisation level: a test split and what it holds out."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    name: str = Field(pattern=r"^[a-z][a-z0-9_]*$")
+    number: int = Field(ge=1)
+    kind: Literal["placements", "combinations", "phrasings", "clutter"]
+    title: str
+    held_out: str
+    scene: dict = {}  # SceneSettings overrides
+    combinations: tuple[Combination, ...] = ()
+
+    def settings(self, base: SceneSettings) -> SceneSettings:
+        """The scene settings of this level's split: ``base`` with the level's overrides."""
+        return SceneSettings.model_validate({**base.model_dump(), **self.scene})
+
+    def combos(self) -> frozenset[Combo]:
+        return frozenset((c.name, c.material, colour) for c in self.combinations for colour in c.colours)
+
+
+def _fixed_appearances(spec: ObjectSpec) -> list[tuple[str, str]]:
+    options = [spec.default, *([spec.alternative] if spec.alternative else [])]
+    return [(a.material, a.colour) for a in options if a.colour != PALETTE_COLOUR]
+
+
+def _check_combinations(level: Level, where: str) -> None:
+    specs = get_object_set("shop-vrb2").objects
+    for c in level.combinations:
+        palette_drawn = [s for s in specs if s.name == c.name and any(
+            a.material == c.material and a.colour == PALETTE_COLOUR
+            for a in [s.default, *([s.alternative] if s.alternative else [])])]
+        if not palette_drawn:
+            raise TemplateError(f"{where}: level {level.name!r}: no catalog {c.name!r} draws a palette colour in "
+                                f"{c.material!r}; hold out only palette-drawn combinations")
+        for colour in c.colours:
+            if colour not in PALETTE:
+                raise TemplateError(f"{where}: level {level.name!r}: {colour!r} is not a palette colour ({', '.join(PALETTE)})")
+            if any((c.material, colour) in _fixed_appearances(s) for s in specs if s.name == c.name):
+                raise TemplateError(f"{where}: level {level.name!r}: {colour} {c.material} {c.name} is a fixed "
+                                    "appearance of a catalog model, which would vanish from train")
+
+
+@cache
+def load_levels(path: str | None = None) -> tuple[Level, ...]:
+    """The levels of the data file (default: the shipped ``templates/heldout/levels.yaml``), in number order."""
+    file = Path(path) if path else Path(str(resources.files("shopvrb2.templates"))) / LEVELS_PATH
+    try:
+        raw = yaml.safe_load(file.read_text())
+        levels = tuple(Level.model_validate(entry) for entry in raw["levels"])
+    except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
+        raise TemplateError(f"{file}: cannot read the levels ({str(exc).splitlines()[0]})") from None
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        raise TemplateError(f"{file}: field {'.'.join(map(str, err['loc']))!r}: {err['msg']}") from None
+    names = [level.name for level in levels]
+    if len(set(names)) != len(names) or {"train", "val", "test"} & set(names):
+        raise TemplateError(f"{file}: level names must be unique and not train/val/test, got {names}")
+    for level in levels:
+        _check_combinations(level, str(file))
+    return tuple(sorted(levels, key=lambda level: level.number))
+
+
+def resolve_levels(spec: str) -> tuple[Level, ...]:
+    """Parse ``--levels``: '' (none), 'all', or a comma list of level names or numbers."""
+    parts = [p.strip() for p in spec.split(",") if p.strip()]
+    levels = load_levels()
+    if not parts:
+        return ()
+    if parts == ["all"]:
+        return levels
+    known = {level.name: level for level in levels} | {str(level.number): level for level in levels}
+    for part in parts:
+        if part not in known:
+            raise InvalidInputError(f"unknown level {part!r}; known: {', '.join(f'{lv.number} {lv.name}' for lv in levels)}")
+    chosen = {known[p].name for p in parts}
+    return tuple(level for level in levels if level.name in chosen)
+
+
+@dataclass(frozen=True)
+class SamplingPolicy:
+    """How one split draws objects: combinations it never draws, and whether a scene must refer to one of
+    ``required`` (the held-out combination level)."""
+
+    excluded: frozenset[Combo] = frozenset()
+    required: frozenset[Combo] = frozenset()
+
+    def allowed(self, spec: ObjectSpec, material: str, colour: str) -> bool:
+        """May an object of this appearance be drawn (else it is redrawn)?"""
+        return (spec.name, material, colour) not in self.excluded
+
+    def marked(self, graph) -> set[int]:
+        """Indices of the objects of ``graph`` (GraphObjects) with a required combination."""
+        return {o.index for o in graph if (o.name, o.material, o.colour) in self.required}
+
+    def accepts(self, graph) -> bool:
+        """Can this object set serve the split (a required combination present, where one is required)?"""
+        return not self.required or bool(self.marked(graph))
+
+    def keeps(self, result, graph) -> bool:
+        """Does this well-posed task refer to a required object: the set some filter chain picks, or the target?"""
+        if not self.required:
+            return True
+        marked = self.marked(graph)
+        nodes = result.nodes
+        referred = set(result.target)
+        for k, node in enumerate(nodes):
+            chain_end = node.type.startswith("filter_") and (k + 1 == len(nodes) or not nodes[k + 1].type.startswith("filter_"))
+            if chain_end:
+                referred |= set(node.output)
+        return bool(referred & marked)
+
+
+def policy_for(split: str, levels: tuple[Level, ...]) -> SamplingPolicy | None:
+    """The sampling policy of ``split`` when ``levels`` are generated (None: draw as usual)."""
+    combos = frozenset().union(*(level.combos() for level in levels))
+    if not combos:
+        return None
+    own = next((level.combos() for level in levels if level.name == split), frozenset())
+    return SamplingPolicy(excluded=combos - own, required=own)
+
+
+def level_of(split: str, levels: tuple[Level, ...]) -> Level | None:
+    return next((level for level in levels if level.name == split), None)
+
+
+def reword(scene: Scene, seed: int) -> Scene:
+    """The scene with its instruction re-worded by a held-out frame and synonyms (same program and goal)."""
+    from shopvrb2.generators.phrasings import rephrase
+
+    text = rephrase(scene.family, scene.program, seed, scene.index)
+    return scene.model_copy(update={"instruction": text, "template_id": f"{scene.family}#heldout"})
+
+
+def level_entries(config) -> list[LevelEntry]:
+    """What the manifest says about each level of a generation job (``config``: a GenerateConfig)."""
+    return [LevelEntry(name=level.name, number=level.number, title=level.title, held_out=level.held_out,
+                       episodes_per_family=config.level_episodes)
+            for level in resolve_levels(",".join(config.levels))]
