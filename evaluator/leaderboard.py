@@ -109,16 +109,37 @@ def render_leaderboard(entries: list[LeaderboardEntry], out: Path) -> Path:
     boards = [(_board_title(key), _numbered(rank_entries(list(group))))
               for key, group in itertools.groupby(by_board, key=lambda e: e.board)]
     families = sorted({f.family for e in entries for f in e.summary.families}, key=family_key)
+    level_splits, level_rows = level_table(entries)
     html = (
         template_environment()
         .get_template("leaderboard.html.j2")
         .render(
-            boards=boards, families=families, categories=CATEGORIES, success_categories=SUCCESS_CATEGORIES
+            boards=boards, families=families, categories=CATEGORIES, success_categories=SUCCESS_CATEGORIES,
+            level_splits=level_splits, level_rows=level_rows,
         )
     )
     path = Path(out) / "index.html"
     atomic_write_text(path, html)
     return path
+
+
+def level_table(entries: list[LeaderboardEntry]) -> tuple[list[str], list[tuple[str, str, list]]]:
+    """Success per generalisation level next to the i.i.d. test split: the splits (test first) and one row
+    (conditions, agent, entry per split or None) per agent and conditions; the best entry of each split."""
+    from shopvrb2.generators.levels import load_levels
+
+    present = [lv.name for lv in load_levels() if any(e.metadata.split == lv.name for e in entries)]
+    if not present:
+        return [], []
+    splits = ["test", *present]
+    cells: dict[tuple[str, str], dict[str, LeaderboardEntry]] = {}
+    for e in rank_entries(entries):
+        dataset, _, _, track, disturb, profile, protocol = e.board
+        conditions = (f"{dataset} / {track} track{' / disturbed' if disturb else ''} / weights {profile}"
+                      f" / protocol {protocol or 'none'}")
+        cells.setdefault((conditions, e.name), {}).setdefault(e.metadata.split, e)
+    return splits, [(conditions, name, [row.get(s) for s in splits]) for (conditions, name), row in sorted(cells.items())
+                    if any(s in row for s in present)]
 
 
 def _numbered(entries: list[LeaderboardEntry]) -> list[tuple[int | None, LeaderboardEntry]]:

@@ -204,8 +204,12 @@ def _category_plot(grid: _Grid) -> Markup:
 def write_html_report(
     summary: Summary, results: list[EpisodeResult], metadata: SubmissionMetadata, path: Path
 ) -> Path:
-    """Write one self-contained HTML report (tables, two inline SVG plots, the failed episodes) atomically."""
+    """Write one self-contained HTML report (tables, two inline SVG plots, the failed episodes) atomically;
+    a generalisation-level split is named with what it holds out."""
+    from shopvrb2.generators.levels import load_levels
+
     grid = _grid(summary)
+    level = next((lv for lv in load_levels() if lv.name == metadata.split), None)
     html = (
         template_environment()
         .get_template("report.html.j2")
@@ -219,6 +223,7 @@ def write_html_report(
             code_info={c.value: c.info for c in ExitCode},
             family_plot=_family_plot(grid),
             category_plot=_category_plot(grid),
+            level=level,
         )
     )
     path = Path(path)

@@ -116,6 +116,9 @@ class GenerateConfig(BaseModel):
     @classmethod
     def _known_dataset(cls, v: str) -> str:
         OBJECT_SETS.get(v)  # raises UnregisteredName with the available names
+        if v == "shop-vrb2-instances":
+            raise ValueError("shop-vrb2-instances holds the held-out instances of a generalisation level; generate "
+                             "it with --dataset shop-vrb2 --levels heldout_instances")
         return v
 
     @field_validator("split_ratios")

@@ -42,11 +42,18 @@ class Level(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
     name: str = Field(pattern=r"^[a-z][a-z0-9_]*$")
     number: int = Field(ge=1)
-    kind: Literal["placements", "combinations", "phrasings", "clutter"]
+    kind: Literal["placements", "combinations", "phrasings", "instances", "clutter"]
     title: str
     held_out: str
     scene: dict = {}  # SceneSettings overrides
     combinations: tuple[Combination, ...] = ()
+    object_set: str = ""  # the catalog its scenes draw from ('' = the dataset's): held-out instances live only there
+
+    def instances(self) -> frozenset[str]:
+        """Model keys of this level's object set that the dataset's own catalog lacks (its held-out instances)."""
+        if not self.object_set:
+            return frozenset()
+        return frozenset(get_object_set(self.object_set).by_key) - frozenset(get_object_set("shop-vrb2").by_key)
 
     def settings(self, base: SceneSettings) -> SceneSettings:
         """The scene settings of this level's split: ``base`` with the level's overrides."""
@@ -116,29 +123,35 @@ def resolve_levels(spec: str) -> tuple[Level, ...]:
 
 @dataclass(frozen=True)
 class SamplingPolicy:
-    """How one split draws objects: combinations it never draws, and whether a scene must refer to one of
-    ``required`` (the held-out combination level)."""
+    """How one split draws objects: combinations it never draws, and whether a scene must refer to an object
+    of a ``required`` combination or model (the held-out combination and instance levels)."""
 
     excluded: frozenset[Combo] = frozenset()
     required: frozenset[Combo] = frozenset()
+    required_models: frozenset[str] = frozenset()
 
     def allowed(self, spec: ObjectSpec, material: str, colour: str) -> bool:
         """May an object of this appearance be drawn (else it is redrawn)?"""
         return (spec.name, material, colour) not in self.excluded
 
-    def marked(self, graph) -> set[int]:
-        """Indices of the objects of ``graph`` (GraphObjects) with a required combination."""
-        return {o.index for o in graph if (o.name, o.material, o.colour) in self.required}
+    def marked(self, draws) -> set[int]:
+        """Indices of the drawn objects (sampling.ObjectDraw) with a required combination or model."""
+        return {i for i, d in enumerate(draws)
+                if (d.spec.name, d.material, d.colour) in self.required or d.spec.key in self.required_models}
 
-    def accepts(self, graph) -> bool:
-        """Can this object set serve the split (a required combination present, where one is required)?"""
-        return not self.required or bool(self.marked(graph))
+    @property
+    def requires(self) -> bool:
+        return bool(self.required or self.required_models)
 
-    def keeps(self, result, graph) -> bool:
+    def accepts(self, draws) -> bool:
+        """Can this object set serve the split (a required object present, where one is required)?"""
+        return not self.requires or bool(self.marked(draws))
+
+    def keeps(self, result, draws) -> bool:
         """Does this well-posed task refer to a required object: the set some filter chain picks, or the target?"""
-        if not self.required:
+        if not self.requires:
             return True
-        marked = self.marked(graph)
+        marked = self.marked(draws)
         nodes = result.nodes
         referred = set(result.target)
         for k, node in enumerate(nodes):
@@ -151,10 +164,12 @@ class SamplingPolicy:
 def policy_for(split: str, levels: tuple[Level, ...]) -> SamplingPolicy | None:
     """The sampling policy of ``split`` when ``levels`` are generated (None: draw as usual)."""
     combos = frozenset().union(*(level.combos() for level in levels))
-    if not combos:
+    level = level_of(split, levels)
+    own = level.combos() if level else frozenset()
+    models = level.instances() if level else frozenset()
+    if not combos and not models:
         return None
-    own = next((level.combos() for level in levels if level.name == split), frozenset())
-    return SamplingPolicy(excluded=combos - own, required=own)
+    return SamplingPolicy(excluded=combos - own, required=own, required_models=models)
 
 
 def level_of(split: str, levels: tuple[Level, ...]) -> Level | None:

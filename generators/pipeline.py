@@ -180,7 +180,7 @@ def _write_demonstrations(task: ShardTask, scenes: list[Scene]) -> list[str]:
     from shopvrb2.generators.demonstrations import demonstrate
 
     config = task.config
-    sim, camera = _demonstrator(config.dataset, _settings(task), config.keyframe_size, config.keyframe_format,
+    sim, camera = _demonstrator(_object_set(task), _settings(task), config.keyframe_size, config.keyframe_format,
                                 config.keyframe_jpeg_quality)
     demos = [demonstrate(sim, s, episode_seed(task.demo_seed, s.index), camera) for s in scenes]
     write_shard(task.sequence_path, [k for d in demos for k in d.keyframes], Keyframe)
@@ -194,7 +194,7 @@ def make_shard(task: ShardTask) -> ShardResult:
     implies the rest of its files.
     """
     t0 = time.perf_counter()
-    generator = _generator(task.config.dataset, _settings(task))
+    generator = _generator(_object_set(task), _settings(task))
     templates = resolve_families(task.config.families)
     levels = resolve_levels(",".join(task.config.levels))
     policy = policy_for(task.split, levels)
@@ -215,6 +215,12 @@ def _settings(task: ShardTask) -> SceneSettings:
     """The scene settings of a task's split (a level may change them, e.g. more objects)."""
     level = level_of(task.split, resolve_levels(",".join(task.config.levels)))
     return level.settings(task.config.scene) if level is not None else task.config.scene
+
+
+def _object_set(task: ShardTask) -> str:
+    """The object set a task's scenes draw from (the held-out instance level has its own)."""
+    level = level_of(task.split, resolve_levels(",".join(task.config.levels)))
+    return level.object_set if level is not None and level.object_set else task.config.dataset
 
 
 def ground_truth_of(scene: Scene) -> GroundTruth:

@@ -113,7 +113,7 @@ class SceneGenerator:
             if template is not None:
                 settled = [replace(o, y=float(object_pose(self.world, self.data, d.slot)[0][1]))
                            for o, d in zip(_graph_of(draws), draws, strict=True)]
-                keep = (lambda r, g=settled: policy.keeps(r, g)) if policy else None
+                keep = (lambda r, d=draws: policy.keeps(r, d)) if policy else None
                 instruction = generate_instruction(template, settled, rng, self._priors(draws), keep)
                 if instruction is None:  # a table-part family that the settled layout cannot pose
                     draws, resamples = None, resamples + 1
@@ -135,14 +135,13 @@ class SceneGenerator:
         allowed = policy.allowed if policy else None
         for rejected in range(MAX_OBJECT_SETS):
             objects = sample_objects(self.world.object_set, self.world, count, rng, allowed)
-            if policy and not policy.accepts(_graph_of(objects)):
+            if policy and not policy.accepts(objects):
                 continue
             draws = sample_hidden_properties(objects, self.settings, rng)
             if draws is None:
                 continue
-            graph = _graph_of(draws)
-            keep = (lambda r, g=graph: policy.keeps(r, g)) if policy else None
-            if template is None or template.uses_table_part or valid_bindings(template, graph, self._priors(draws), keep):
+            keep = (lambda r, d=draws: policy.keeps(r, d)) if policy else None
+            if template is None or template.uses_table_part or valid_bindings(template, _graph_of(draws), self._priors(draws), keep):
                 return draws, rejected
         what = f"family {template.family!r} could not be posed on" if template else "no admissible weights for"
         raise PlacementError(

@@ -165,5 +165,12 @@ def get_object_set(name: str) -> ObjectSet:
     return OBJECT_SETS.get(name)()
 
 
+def _with_instances() -> ObjectSet:
+    """The SHOP-VRB2 models plus the held-out instances of generalisation level 4 (generators/levels.py)."""
+    base, extra = get_object_set("shop-vrb2"), _builtin("shop_vrb2_instances.yaml")
+    return ObjectSet(dataset=extra.dataset, size_scales=base.size_scales, objects=base.objects + extra.objects)
+
+
 OBJECT_SETS.register("shop-vrb2")(lambda: _builtin("shop_vrb2.yaml"))
 OBJECT_SETS.register("ycb-vrb")(lambda: _builtin("ycb_vrb.yaml"))
+OBJECT_SETS.register("shop-vrb2-instances")(_with_instances)

@@ -40,6 +40,16 @@ levels:
       every instruction is worded with a sentence frame and value synonyms of templates/heldout/phrasings.yaml,
       which the generator never uses for the other splits (same scenes and programs as the i.i.d. test distribution)
 
+  - name: heldout_instances
+    number: 4
+    kind: instances
+    title: held-out object instances
+    held_out: >-
+      new procedural variants of the catalog's categories (other proportions and handles,
+      shopvrb2/catalog/data/shop_vrb2_instances.yaml) that exist only in the object set shop-vrb2-instances;
+      every scene of this level holds one, and its task refers to it
+    object_set: shop-vrb2-instances
+
   - name: clutter
     number: 5
     kind: clutter

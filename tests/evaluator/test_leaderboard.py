@@ -255,3 +255,17 @@ def test_grants_partial_and_off_protocol_runs_are_shown_but_never_ranked(tmp_pat
     html = render_leaderboard([fair, *shown.values()], tmp_path / "site").read_text(encoding="utf-8")
     assert re.findall(r'<td class="rank">([^<]+)</td>', html) == ["1", "–", "–", "–", "–"]
     assert "grants: program, planner" in html
+
+
+def test_success_per_level_is_shown_next_to_the_iid_number(submissions, tmp_path, result):
+    iid = _entry(submissions[0])  # alpha: 8/10 on test, signed
+    level = _entry(_submission(tmp_path / "level" / "alpha", "alpha", _results(result, 4, 10), verify=True))
+    level = level.model_copy(update={"metadata": level.metadata.model_copy(update={"split": "heldout_combinations"})})
+    html = render_leaderboard([iid, level, _entry(submissions[2])], tmp_path / "site").read_text(encoding="utf-8")
+    assert "<h2>Generalisation levels</h2>" in html
+    rows = re.findall(r'<tr class="level-row" data-agent="(\w+)">(.*?)</tr>', html, re.S)
+    assert [name for name, _ in rows] == ["alpha"], "gamma has no level run"
+    cells = dict(re.findall(r'<td data-split="(\w+)">([^<]*)</td>', rows[0][1]))
+    assert cells == {"test": "80.0 ✓", "heldout_combinations": "40.0 ✓"}
+    plain = render_leaderboard([iid], tmp_path / "plain").read_text(encoding="utf-8")
+    assert "Generalisation levels" not in plain

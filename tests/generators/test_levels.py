@@ -1,0 +1,145 @@
+"""Generalisation levels: held out means held out (no train row has a held-out combination or phrasing),
+each level split regenerates to the same bytes, it is private like test, and the oracle solves it."""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+
+import numpy as np
+import pytest
+
+from shopvrb2.catalog import get_object_set
+from shopvrb2.errors import InvalidInputError
+from shopvrb2.evaluator.evaluate import EvaluationConfig, evaluate
+from shopvrb2.generators.config import GenerateConfig, SceneSettings
+from shopvrb2.generators.instructions import generate_instruction
+from shopvrb2.generators.levels import load_levels, policy_for, resolve_levels
+from shopvrb2.generators.phrasings import heldout_phrasings
+from shopvrb2.generators.pipeline import generate, make_shard, plan
+from shopvrb2.generators.templates import builtin_templates
+from shopvrb2.io.dataset import load, load_episodes
+from shopvrb2.io.manifest import read_manifest
+from shopvrb2.io.shards import sha256_file
+from shopvrb2.programs.executor import GraphObject
+
+FAMILIES = "measure_weight_single,remove,stack"
+LEVELS = GenerateConfig(scenes=8, seed=12, shard_size=4, split_ratios=(6.0, 1.0, 1.0), families=FAMILIES,
+                        levels=("all",), level_episodes=1, sequences=False,
+                        scene=SceneSettings(width=160, height=120))
+COMBOS = frozenset().union(*(level.combos() for level in load_levels()))
+INSTANCES = frozenset().union(*(level.instances() for level in load_levels()))
+
+
+@pytest.fixture(scope="module")
+def level_dataset(tmp_path_factory):
+    out = tmp_path_factory.mktemp("levels") / "levels"
+    generate(LEVELS, out, workers=0)
+    return out
+
+
+def _combos(scene) -> set[tuple[str, str, str]]:
+    return {(o.name, o.material, o.colour) for o in scene.objects}
+
+
+def _frame_pattern(frame: str) -> re.Pattern:
+    text = re.sub(r"\\\[[^\]]*\\\]", ".*", re.escape(frame))
+    return re.compile(re.sub(r"<[A-Z0-9]+>", ".+", text).replace(r"\ ", r"\s*"), re.IGNORECASE)
+
+
+def test_levels_resolve_by_name_or_number_and_unknown_ones_are_refused():
+    assert [lv.name for lv in resolve_levels("2,clutter")] == ["heldout_combinations", "clutter"]
+    assert resolve_levels("") == ()
+    with pytest.raises(InvalidInputError, match="unknown level 'nine'"):
+        resolve_levels("nine")
+    with pytest.raises(ValueError, match="no held-out frames"):
+        GenerateConfig(levels=("heldout_phrasings",), families="+stiffness")
+    with pytest.raises(ValueError, match="held-out instances"):
+        GenerateConfig(dataset="shop-vrb2-instances")
+
+
+def test_without_levels_the_recorded_settings_are_unchanged():
+    assert "levels" not in GenerateConfig().recorded()
+    assert GenerateConfig(levels=("3",)).recorded()["levels"] == ["heldout_phrasings"]
+
+
+def test_the_policy_never_draws_a_heldout_combination_outside_its_level():
+    from shopvrb2.generators.pipeline import _generator
+    from shopvrb2.generators.sampling import sample_objects
+
+    world = _generator("shop-vrb2", SceneSettings()).world
+    levels = load_levels()
+    train, level = policy_for("train", levels), policy_for("heldout_combinations", levels)
+    rng = np.random.default_rng(0)
+    free = [(d.spec.name, d.material, d.colour) for _ in range(300)
+            for d in sample_objects(world.object_set, world, 5, rng)]
+    assert COMBOS & set(free), "without the policy the held-out combinations do occur"
+    kept = [(d.spec.name, d.material, d.colour) for _ in range(300)
+            for d in sample_objects(world.object_set, world, 5, rng, train.allowed)]
+    assert not COMBOS & set(kept)
+    assert {n for n, _, _ in kept} == {n for n, _, _ in free}, "every category still occurs in train"
+    assert level.excluded == frozenset() and level.required == COMBOS
+
+
+def test_train_instructions_never_use_a_heldout_frame_or_synonym():
+    data = heldout_phrasings()
+    frames = [_frame_pattern(f) for fs in data["texts"].values() for f in fs]
+    synonyms = {w for table in data["synonyms"].values() for words in table.values() for w in words}
+    names = ["mug", "bowl", "plate", "glass", "food box", "thermos", "chopping board"]
+    colours = ["red", "blue", "green", "white", "black"]
+    materials = ["plastic", "ceramic", "wooden", "glass"]
+    rng = np.random.default_rng(1)
+    texts = []
+    for _ in range(60):
+        graph = [GraphObject(i, names[int(rng.integers(len(names)))], colours[int(rng.integers(len(colours)))],
+                             materials[int(rng.integers(len(materials)))], float(rng.uniform(-0.3, 0.3)), True, True,
+                             True, float(rng.uniform(50, 900)), 500.0) for i in range(5)]
+        for template in builtin_templates():
+            instruction = generate_instruction(template, graph, rng)
+            if instruction is not None:
+                texts.append(instruction.text)
+    assert len(texts) > 300
+    for text in texts:
+        assert not any(p.fullmatch(text) for p in frames), text
+        assert not any(re.search(rf"\b{re.escape(s)}\b", text, re.IGNORECASE) for s in synonyms), text
+
+
+def test_heldout_means_held_out_in_the_generated_splits(level_dataset):
+    manifest = read_manifest(level_dataset)
+    assert [lv.name for lv in manifest.levels] == [lv.name for lv in load_levels()]
+    assert all(manifest.split_kind(lv.name) == "reproducible" for lv in manifest.levels)
+    assert len(INSTANCES) >= 8 and not INSTANCES & set(get_object_set("shop-vrb2").by_key)
+    for split in ("train", "val", "test", "novel_placements", "heldout_combinations", "heldout_phrasings",
+                  "heldout_instances", "clutter"):
+        for scene in load_episodes(level_dataset, split, images=False):
+            assert (split == "heldout_combinations") == bool(_combos(scene) & COMBOS), (split, scene.scene_id)
+            assert (split == "heldout_instances") == bool({o.model for o in scene.objects} & INSTANCES), split
+    frames = heldout_phrasings()["texts"]
+    for scene in load_episodes(level_dataset, "heldout_phrasings", images=False):
+        assert any(_frame_pattern(f).fullmatch(scene.instruction) for f in frames[scene.family]), scene.instruction
+    for scene in load_episodes(level_dataset, "clutter", images=False):
+        assert 6 <= len(scene.objects) <= 8
+
+
+def test_level_splits_withhold_their_ground_truth_like_test(level_dataset):
+    for level in load_levels():
+        for scene in load(level_dataset, level.name):
+            assert scene.ground_truth_withheld and not scene.family and not scene.program and not scene.goal
+            assert all(o.weight_g is None and o.stiffness is None for o in scene.objects)
+
+
+def test_each_level_regenerates_to_the_same_bytes(level_dataset, tmp_path):
+    manifest = {s.path: s.sha256 for s in read_manifest(level_dataset).shards}
+    for task in plan(LEVELS, level_dataset):
+        if task.split in ("heldout_combinations", "heldout_phrasings", "heldout_instances", "clutter"):
+            again = dataclasses.replace(task, path=tmp_path / "data" / task.path.name)
+            make_shard(again)
+            assert sha256_file(again.path) == manifest[task.path.relative_to(level_dataset).as_posix()], task.split
+
+
+def test_the_oracle_solves_every_level(level_dataset, tmp_path):
+    for level in load_levels():
+        run = evaluate(EvaluationConfig(agent="oracle", root=str(level_dataset), split=level.name, chunk_size=3),
+                       tmp_path / level.name, workers=0)
+        assert len(run.results) == 3
+        assert all(r.success for r in run.results), (level.name, [r.code for r in run.results])
