@@ -84,7 +84,7 @@ GENERATE_EXAMPLES = """
   shopvrb2 generate --dataset ycb-vrb               # the 30 YCB-VRB scenes
   shopvrb2 generate --scenes 12000 --workers 8 --resolution 848x480
   shopvrb2 generate --scenes 120 --families +stiffness --out stiff   # adds the stiffness families
-  shopvrb2 generate --scenes 1200 --levels all --level-episodes 20   # adds the generalisation-level test splits
+  shopvrb2 generate --scenes 1200 --levels all --level-episodes 20   # + the level test splits
 
 Rerun the same command after an interruption: finished shards are kept and the job resumes.
 """

@@ -20,6 +20,10 @@ def render_card(manifest: Manifest) -> str:
     yaml_files = "\n".join(f"  - split: {s}\n    path: {SPLIT_GLOB.format(split=s)}" for s in published)
     counts = "\n".join(f"| {s} | {manifest.counts[s]} | {manifest.split_kind(s)} |" for s in splits)
     columns = "\n".join(f"| `{path}` | {kind} | {doc} |" for path, kind, doc in field_table(Scene))
+    levels = "".join(f"| {lv.number} | `{lv.name}` | {lv.title} | {lv.held_out} |\n" for lv in manifest.levels)
+    levels = ("\n## Generalisation levels\n\nEach is a private test split (`shopvrb2 evaluate --split NAME`), "
+              f"{manifest.levels[0].episodes_per_family} episodes per family.\n\n| level | split | title | held out |\n"
+              f"|---|---|---|---|\n{levels}") if manifest.levels else ""
     return f"""---
 configs:
 - config_name: default
@@ -59,7 +63,7 @@ still be scored by whoever holds it.
 | split | scenes | kind |
 |---|---|---|
 {counts}
-
+{levels}
 ## Columns
 
 | column | type | description |

@@ -14,7 +14,7 @@ levels:
     kind: combinations
     title: held-out attribute combinations
     held_out: >-
-      the (object, material, colour) combinations listed here never occur in train, val, test or any other level
+      the (object, material, colour) combinations listed in templates/heldout/levels.yaml never occur in train, val, test or any other level
       (such objects are redrawn there); every scene of this level holds one, and its task refers to it
     # (name, material) -> palette colours held out. Only palette-drawn appearances are held out, so every
     # catalog model, every colour and every material still occurs in train.
