@@ -120,8 +120,8 @@ def generate(
     secret_bytes = read_secret(secret) if secret is not None else None
     config = GenerateConfig(
         secret_id=secret_id(secret_bytes) if secret_bytes else "",
-        dataset=dataset, scenes=DEFAULT_SCENES[dataset] if scenes is None else scenes, seed=seed,
-        split_ratios=_parse_ratios(split_ratios) if split_ratios else DEFAULT_SPLIT_RATIOS[dataset],
+        dataset=dataset, scenes=DEFAULT_SCENES.get(dataset, 1) if scenes is None else scenes, seed=seed,
+        split_ratios=_parse_ratios(split_ratios) if split_ratios else DEFAULT_SPLIT_RATIOS.get(dataset, (10.0, 1.0, 1.0)),
         shard_size=shard_size, families=families, sequences=sequences,
         scene=SceneSettings(width=width, height=height, weight_profile=_weight_profile(weights)),
         keyframe_format=keyframe_format, levels=tuple(p for p in levels.split(",") if p.strip()),
