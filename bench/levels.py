@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
-import statistics
 import sys
 import time
 from collections import Counter, defaultdict
@@ -84,10 +83,12 @@ def main() -> None:
     args = parser.parse_args()
     root, timing = build(args)
     splits = ["test", *(level.name for level in load_levels())]
-    iid = statistics.mean(timing["per_split"][s]["worker_s_per_scene"] for s in ("train", "test"))
+    iid = timing["per_split"]["test"]["worker_s_per_scene"]  # train's shards also pay for building the world
     report = {
         "command": "nice -n 10 .venv/bin/python " + " ".join(sys.argv),
         "machine": "2 shared CPU cores; 160x120 scene images, no demonstrations; state track, inline agents",
+        "note": "generation seconds are worker seconds per scene; heldout_instances and clutter pay for one more "
+                "world (their object set or settings) per worker; the ratio is against the i.i.d. test split",
         "levels": {level.name: {"number": level.number, "title": level.title} for level in load_levels()},
         "generation": {**timing, "ratio_vs_iid": {s: round(timing["per_split"][s]["worker_s_per_scene"] / iid, 2)
                                                   for s in splits}},

@@ -143,3 +143,14 @@ def test_the_oracle_solves_every_level(level_dataset, tmp_path):
                        tmp_path / level.name, workers=0)
         assert len(run.results) == 3
         assert all(r.success for r in run.results), (level.name, [r.code for r in run.results])
+
+
+def test_info_lists_the_levels(level_dataset):
+    from typer.testing import CliRunner
+
+    from shopvrb2.cli import app
+
+    run = CliRunner().invoke(app, ["info", str(level_dataset)], env={"COLUMNS": "200"})
+    assert run.exit_code == 0, run.output
+    for level in load_levels():
+        assert f"level {level.number} {level.name} ({level.title})" in run.output
