@@ -1,10 +1,11 @@
 """Generalisation levels: oracle (and ``prior``) success per level and family next to the i.i.d. test split,
 and generation time per level against the i.i.d. splits of the same run.
 
-Run: ``nice -n 10 .venv/bin/python bench/levels.py --episodes 8 --train 40 --workers 2``. Generates one
+Run: ``nice -n 10 .venv/bin/python bench/levels.py --episodes 8 --train 40 --seed 20 --workers 2``. Generates one
 dataset with ``--levels all`` (``--episodes`` per family for the i.i.d. test split and for every level,
 ``--train`` train scenes, 160x120 images, no demonstrations) under ``/tmp/issue-19/levels-...`` (reused), then
-evaluates each agent on test and on every level split (state track, inline). Generation time per split is the
+evaluates each agent on test and on every level split (state track, inline; ``prior`` fitted on the
+train split, ``clier`` with its shipped checkpoint, which was trained on data made without levels). Generation time per split is the
 sum of its shards' worker seconds divided by its scenes. Writes ``bench/results/levels.json``.
 """
 
@@ -19,6 +20,7 @@ from collections import Counter, defaultdict
 from pathlib import Path
 
 import shopvrb2  # noqa: F401
+from shopvrb2.baselines.prior import prepare_model
 from shopvrb2.evaluator.evaluate import EvaluationConfig, evaluate
 from shopvrb2.generators.config import GenerateConfig, SceneSettings
 from shopvrb2.generators.levels import load_levels
@@ -77,7 +79,7 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=8, help="episodes per family, i.i.d. test and each level")
     parser.add_argument("--train", type=int, default=40)
     parser.add_argument("--seed", type=int, default=19)
-    parser.add_argument("--agents", default="oracle,prior")
+    parser.add_argument("--agents", default="oracle,prior,clier")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=RESULTS / "levels.json")
     args = parser.parse_args()
@@ -97,6 +99,8 @@ def main() -> None:
         "agents": {},
     }
     for agent in args.agents.split(","):
+        if agent == "prior":
+            prepare_model(root)  # fitted on the train split, as 'shopvrb2 evaluate prior' does
         report["agents"][agent] = {split: run(agent, root, split, args.workers) for split in splits}
         print(agent, {s: r["success"] for s, r in report["agents"][agent].items()}, file=sys.stderr)
     args.out.write_text(json.dumps(report, indent=2) + "\n")
