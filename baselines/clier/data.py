@@ -1,12 +1,14 @@
 """Training data for CLIER from a generated dataset's public Parquet splits, read as any user would.
 
 Only the public files are read: ``data/`` (instructions and programs of the train and val splits) and
-``sequences/`` (the oracle's demonstration keyframes). Nothing under ``private/`` is ever opened, and a
-split whose ground truth is withheld is refused.
+``sequences/`` (the oracle's demonstration keyframes), through Hugging Face ``datasets``
+(``load_dataset("parquet", data_files=...)`` on the shards the manifest lists, streamed, so nothing is
+cached). Nothing under ``private/`` is ever opened, and a split whose ground truth is withheld is refused.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,7 +21,7 @@ from shopvrb2.errors import DatasetFileError, InvalidInputError
 from shopvrb2.generators import oracle
 from shopvrb2.io.layout import PRIVATE_DIR
 from shopvrb2.io.manifest import read_manifest
-from shopvrb2.io.shards import read_table, sha256_file
+from shopvrb2.io.shards import sha256_file
 from shopvrb2.programs import ProgramNode, nodes_to_strings
 from shopvrb2.records import AgentAction, Keyframe, Observation, VisibleObject
 
@@ -48,6 +50,18 @@ def _public(paths: list[str]) -> list[str]:
     return [p for p in paths if not p.startswith(f"{PRIVATE_DIR}/")]
 
 
+def public_rows(root: Path, paths: list[str], columns: list[str]) -> Iterator[dict]:
+    """The rows (``columns`` only) of the public shards among ``paths``, read by ``datasets`` as a user would."""
+    import datasets
+
+    files = [str(root / p) for p in _public(paths)]
+    if not files:
+        return iter(())
+    datasets.disable_progress_bars()
+    return iter(datasets.load_dataset("parquet", data_files={"rows": files}, split="rows", streaming=True,
+                                      columns=columns))
+
+
 def load_tasks(root: Path | str, split: str) -> list[Task]:
     """The instructions, programs and visible attributes of a public split."""
     root = Path(root)
@@ -55,13 +69,12 @@ def load_tasks(root: Path | str, split: str) -> list[Task]:
     if split not in manifest.counts:
         raise InvalidInputError(f"{root} has no {split!r} split (it has: {', '.join(manifest.counts)})")
     tasks = []
-    for path in _public([s.path for s in manifest.shards if s.split == split]):
-        for row in read_table(root / path, columns=SCENE_COLUMNS).to_pylist():
-            if row["ground_truth_withheld"]:
-                raise InvalidInputError(f"{root}: the {split} split's ground truth is withheld; train on train/val")
-            objects = [VisibleObject(**{k: o[k] for k in VisibleObject.model_fields}) for o in row["objects"]]
-            tasks.append(Task(row["scene_id"], row["family"], row["instruction"],
-                              [ProgramNode.model_validate(n) for n in row["program"]], objects))
+    for row in public_rows(root, [s.path for s in manifest.shards if s.split == split], SCENE_COLUMNS):
+        if row["ground_truth_withheld"]:
+            raise InvalidInputError(f"{root}: the {split} split's ground truth is withheld; train on train/val")
+        objects = [VisibleObject(**{k: o[k] for k in VisibleObject.model_fields}) for o in row["objects"]]
+        tasks.append(Task(row["scene_id"], row["family"], row["instruction"],
+                          [ProgramNode.model_validate(n) for n in row["program"]], objects))
     return tasks
 
 
@@ -83,15 +96,14 @@ def resampled_pairs(root: Path | str, split: str, seed: int) -> list[tuple[str, 
     columns = [f for f in Scene.model_fields if f not in ("image", "depth")]
     empty = {"bytes": b"", "path": ""}
     pairs = []
-    for path in _public([s.path for s in read_manifest(root).shards if s.split == split]):
-        for row in read_table(root / path, columns=columns).to_pylist():
-            scene = Scene.model_validate({**row, "image": empty, "depth": empty})
-            graph = graph_from_scene(scene)
-            for k, template in enumerate(builtin_templates()):
-                rng = np.random.default_rng(np.random.SeedSequence([seed, scene.index, k]))
-                instruction = generate_instruction(template, graph, rng)
-                if instruction is not None:
-                    pairs.append((instruction.text, nodes_to_strings(instruction.program)))
+    for row in public_rows(root, [s.path for s in read_manifest(root).shards if s.split == split], columns):
+        scene = Scene.model_validate({**row, "image": empty, "depth": empty})
+        graph = graph_from_scene(scene)
+        for k, template in enumerate(builtin_templates()):
+            rng = np.random.default_rng(np.random.SeedSequence([seed, scene.index, k]))
+            instruction = generate_instruction(template, graph, rng)
+            if instruction is not None:
+                pairs.append((instruction.text, nodes_to_strings(instruction.program)))
     return pairs
 
 
@@ -103,10 +115,9 @@ def load_demonstrations(root: Path | str, split: str) -> dict[str, list[Keyframe
         raise DatasetFileError(f"{root}: no public demonstrations for split {split!r} (generated with --no-sequences?)")
     empty = {"bytes": b"", "path": ""}
     episodes: dict[str, list[Keyframe]] = {}
-    for path in paths:
-        for row in read_table(root / path, columns=KEYFRAME_COLUMNS).to_pylist():
-            keyframe = Keyframe.model_validate({**row, "image": empty, "depth": empty, "masks": []})
-            episodes.setdefault(keyframe.scene_id, []).append(keyframe)
+    for row in public_rows(root, paths, KEYFRAME_COLUMNS):
+        keyframe = Keyframe.model_validate({**row, "image": empty, "depth": empty, "masks": []})
+        episodes.setdefault(keyframe.scene_id, []).append(keyframe)
     return {k: sorted(v, key=lambda f: f.step) for k, v in episodes.items()}
 
 

@@ -105,6 +105,28 @@ def test_the_program_data_never_reads_private_files(small_dataset):
         clier_data.load_demonstrations(small_dataset, "test")
 
 
+def test_training_reads_the_public_splits_through_datasets_and_no_private_file(small_dataset, tmp_path):
+    """Both modules train from the shards ``datasets`` opens; an audit hook sees every file opened under the
+    dataset folder: the public shards, never anything under private/ (which holds the test split's truth)."""
+    opened: list[str] = []
+    root = str(small_dataset)
+    recording = [True]
+
+    def hook(event, args):
+        if recording[0] and event == "open" and isinstance(args[0], str | bytes) and root in str(args[0]):
+            opened.append(str(args[0]))
+
+    sys.addaudithook(hook)  # hooks cannot be removed; the flag switches this one off
+    try:
+        for module in ("program", "planner"):
+            train_module(_settings(small_dataset, module, epochs=1), tmp_path)
+    finally:
+        recording[0] = False
+    assert any("/data/train-" in p for p in opened) and any("/sequences/train-" in p for p in opened), opened
+    assert not [p for p in opened if "/private/" in p], opened
+    assert (small_dataset / "private").is_dir()
+
+
 @pytest.fixture(scope="module")
 def sim():
     return Simulation(build_world("shop-vrb2"))
