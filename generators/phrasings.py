@@ -17,7 +17,7 @@ import numpy as np
 import yaml
 
 from shopvrb2.errors import TemplateError
-from shopvrb2.generators.language import ATTRIBUTES, plural, realise
+from shopvrb2.generators.language import ATTRIBUTES, SYNONYMS, plural, realise
 from shopvrb2.generators.templates import builtin_templates
 from shopvrb2.records import ProgramNode
 
@@ -69,6 +69,8 @@ def _phrase(descriptor: tuple, is_set: bool, synonyms: dict, rng: np.random.Gene
     values = dict(descriptor)
     adjectives = [word(a, values[a]) for a in ("colour", "material") if a in values]
     noun = word("name", values.get("name", "object"))
+    if noun in adjectives:  # "glass glass" (material and name), as the generator words it: "glass tumbler"
+        noun = SYNONYMS["name"][values["name"]][0]
     return " ".join([*adjectives, plural(noun) if is_set else noun])
 
 

@@ -38,3 +38,13 @@ def test_heldout_frames_never_repeat_a_template_frame():
     for template in builtin_templates():
         held = {f.lower() for f in heldout_phrasings()["texts"][template.family]}
         assert not held & {t.lower() for t in template.texts}
+
+
+def test_a_glass_made_of_glass_is_worded_as_the_generator_words_it():
+    """Material and name both 'glass': 'glass tumbler', never 'glass glass' (a bug the held-out split had)."""
+    from shopvrb2.records import ProgramNode
+
+    program = [ProgramNode(type="scene"), ProgramNode(type="filter_material", value="glass", inputs=[0]),
+               ProgramNode(type="filter_name", value="glass", inputs=[1]), ProgramNode(type="query_weight", inputs=[2])]
+    texts = {rephrase("measure_weight_single", program, 0, k, synonyms=False) for k in range(20)}
+    assert all("glass tumbler" in t and "glass glass" not in t for t in texts), texts
