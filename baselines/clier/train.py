@@ -1,8 +1,9 @@
 """Training CLIER's modules from a dataset's public splits: deterministic on CPU for a seed, resumable.
 
 Each module trains for a fixed number of epochs on the train split and keeps the weights of the epoch with
-the best validation metric (program: exact match of the greedy program; planner: next-action accuracy,
-target included). Every ``save_every`` steps and at the end of each epoch the full training state (weights,
+the best validation metrics (program: exact match of the greedy program, ties broken by the exact match on
+val instructions with words hidden and unknown words inserted; planner: next-action accuracy, target
+included). Every ``save_every`` steps and at the end of each epoch the full training state (weights,
 optimiser, position, best so far) is written atomically to ``OUT/MODULE/train-state.pt``; a rerun of the
 same command continues from there and ends with the same bytes as an uninterrupted run. Batches come from
 a per-epoch permutation seeded by (seed, epoch), and the weights are initialised from the seed alone.
@@ -48,7 +49,9 @@ class TrainSettings:
     threads: int = 1
     save_every: int = 50
     resample: bool = True  # program: add instructions re-drawn from the templates for the train scenes
-    word_dropout: float = 0.1  # program: share of instruction words replaced by <UNK> in training
+    word_dropout: float = 0.15  # program: share of instruction words replaced by <UNK> in training
+    unk_insertion: float = 0.3  # program: chance of inserting a run of 1-4 <UNK>s, twice per instruction
+    word_deletion: float = 0.05  # program: share of instruction words deleted in training
 
 
 @dataclass
@@ -58,7 +61,7 @@ class Batches:
     tensors: tuple[torch.Tensor, ...]
     loss: Callable[[torch.nn.Module, tuple[torch.Tensor, ...]], torch.Tensor]
     validate: Callable[[torch.nn.Module], dict[str, float]]
-    metric: str
+    metrics: tuple[str, ...]  # compared in order: the first decides, the next ones break ties
 
 
 def _pad(rows: list[list[int]]) -> torch.Tensor:
@@ -68,13 +71,34 @@ def _pad(rows: list[list[int]]) -> torch.Tensor:
     return out
 
 
+def corrupt(rows: list[list[int]], unk: int, generator: torch.Generator, dropout: float, insertion: float,
+            deletion: float) -> list[list[int]]:
+    """Instruction noise that stands in for unseen phrasings: each word is deleted with ``deletion`` or
+    hidden as <UNK> with ``dropout``, and twice a run of 1-4 <UNK>s (words never seen) is inserted at a
+    random place with ``insertion``. Generic, so no held-out word or frame is needed to make it."""
+    out = []
+    for row in rows:
+        draws = torch.rand(len(row), 2, generator=generator)
+        ids = [unk if d < dropout else w for w, (x, d) in zip(row, draws.tolist(), strict=True) if x >= deletion]
+        for _ in range(2):
+            chance, length, at = torch.rand(3, generator=generator).tolist()
+            if chance < insertion:
+                place = int(at * (len(ids) + 1))
+                ids[place:place] = [unk] * (1 + int(length * 4))
+        out.append(ids or [unk])
+    return out
+
+
 def program_accuracy(model: ProgramGenerator, word_vocab: Vocabulary, token_vocab: Vocabulary,
-                     pairs: list[tuple[str, list[str]]], batch_size: int = 256) -> float:
-    """Share of instructions whose greedy program equals the ground-truth program token for token."""
+                     pairs: list[tuple[str, list[str]]], batch_size: int = 256,
+                     noise: Callable[[list[list[int]]], list[list[int]]] | None = None) -> float:
+    """Share of instructions whose greedy program equals the ground-truth program token for token
+    (``noise``: applied to the encoded instructions first)."""
     right = 0
     for start in range(0, len(pairs), batch_size):
         chunk = pairs[start:start + batch_size]
-        predicted = model.greedy(_pad([word_vocab.encode(words(text)) for text, _ in chunk]),
+        encoded = [word_vocab.encode(words(text)) for text, _ in chunk]
+        predicted = model.greedy(_pad(noise(encoded) if noise else encoded),
                                  token_vocab.index[START], token_vocab.index[END])
         right += sum(token_vocab.decode(p) == program for p, (_, program) in zip(predicted, chunk, strict=True))
     return right / max(1, len(pairs))
@@ -90,24 +114,31 @@ def _program_setup(settings: TrainSettings) -> tuple[Callable[[], torch.nn.Modul
     sources = _pad([word_vocab.encode(words(text)) for text, _ in train])
     targets = _pad([token_vocab.encode([START, *program, END]) for _, program in train])
 
+    unk = word_vocab.index[UNK]
+
     def loss(model, batch):
         src, tgt = batch
-        if settings.word_dropout:  # unknown words in new phrasings: learn to read past them
+        if settings.word_dropout or settings.unk_insertion or settings.word_deletion:  # unknown words in new phrasings
             generator = torch.Generator().manual_seed(int(src.sum()) * 7919 + settings.seed)
-            drop = (torch.rand(src.shape, generator=generator) < settings.word_dropout) & (src != 0)
-            src = src.masked_fill(drop, word_vocab.index[UNK])
+            rows = [[w for w in row if w] for row in src.tolist()]
+            src = _pad(corrupt(rows, unk, generator, settings.word_dropout, settings.unk_insertion,
+                               settings.word_deletion))
         logits = model(src, tgt)
         return F.cross_entropy(logits.reshape(-1, logits.shape[-1]), tgt[:, 1:].reshape(-1),
                                ignore_index=token_vocab.index[PAD])
 
     def validate(model):
+        generator = torch.Generator().manual_seed(12345)
         return {"val_exact_match": program_accuracy(model, word_vocab, token_vocab, val),
+                "val_noisy_exact_match": program_accuracy(
+                    model, word_vocab, token_vocab, val,
+                    noise=lambda rows: corrupt(rows, unk, generator, 0.15, 0.5, 0.05)),
                 "train_exact_match": program_accuracy(model, word_vocab, token_vocab, train[:200])}
 
     card = {"instruction_words": word_vocab.tokens, "program_tokens": token_vocab.tokens,
             "train_examples": len(train), "val_examples": len(val)}
     return (lambda: ProgramGenerator(len(word_vocab), len(token_vocab)),
-            Batches((sources, targets), loss, validate, "val_exact_match"), card)
+            Batches((sources, targets), loss, validate, ("val_exact_match", "val_noisy_exact_match")), card)
 
 
 def planner_accuracy(model: ActionPlanner, samples: clier_data.PlannerSamples) -> dict[str, float]:
@@ -137,7 +168,7 @@ def _planner_setup(settings: TrainSettings) -> tuple[Callable[[], torch.nn.Modul
     card = {"actions": list(ACTIONS), "goal_features": list(GOAL_FEATURES), "object_features": list(OBJECT_FEATURES),
             "train_examples": len(train), "val_examples": len(val)}
     return (lambda: ActionPlanner(len(GOAL_FEATURES), len(OBJECT_FEATURES), len(ACTIONS)),
-            Batches(tensors, loss, lambda m: planner_accuracy(m, val), "val_next_action_accuracy"), card)
+            Batches(tensors, loss, lambda m: planner_accuracy(m, val), ("val_next_action_accuracy",)), card)
 
 
 SETUPS = {"program": _program_setup, "planner": _planner_setup}
@@ -205,7 +236,8 @@ def train_module(settings: TrainSettings, out: Path, command: str = "", *,
         model.eval()
         metrics = batches.validate(model)
         state["history"].append({"epoch": state["epoch"], **metrics})
-        if state["best"] is None or metrics[batches.metric] > state["best"][batches.metric]:
+        if state["best"] is None or ([metrics[k] for k in batches.metrics]
+                                     > [state["best"].get(k, -1.0) for k in batches.metrics]):
             state["best"], state["best_epoch"] = metrics, state["epoch"]
             state["best_weights"] = {k: v.clone() for k, v in model.state_dict().items()}
         state["epoch"], state["step"] = state["epoch"] + 1, 0
