@@ -69,6 +69,8 @@ class GenerateConfig(BaseModel):
                             "lossless PNG; depth is always 16-bit PNG and masks COCO RLE")
     keyframe_jpeg_quality: int = Field(95, ge=50, le=100)
     scene: SceneSettings = SceneSettings()
+    test_first: bool = Field(False, description="number the test split's scenes first (0, 1, ...), so they are the "
+                                                "scenes of a test-only job with the same seed, and train/val after them")
 
     @model_validator(mode="after")
     def _shard_fits(self) -> GenerateConfig:
@@ -108,4 +110,4 @@ class GenerateConfig(BaseModel):
 
     def recorded(self) -> dict:
         """The settings that determine the output bytes (stored in the manifest, checked on resume)."""
-        return self.model_dump(mode="json")
+        return self.model_dump(mode="json", exclude=set() if self.test_first else {"test_first"})

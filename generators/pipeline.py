@@ -118,12 +118,15 @@ def split_counts(total: int, ratios: tuple[float, float, float]) -> dict[str, in
 
 
 def plan(config: GenerateConfig, out: Path, secret: bytes | None = None) -> list[ShardTask]:
-    """Shard tasks in index order: train scenes first, then val, then test. A challenge split draws from
-    seeds derived from ``secret``, and its scene rows go under private/."""
+    """Shard tasks in index order: train scenes first, then val, then test (with ``test_first``: test, then
+    train, then val). A challenge split draws from seeds derived from ``secret``, and its scene rows go under
+    private/."""
     if config.secret_id and (secret is None or secret_id(secret) != config.secret_id):
         raise InvalidInputError("this job's challenge splits need the organiser's secret (--secret FILE) it was started with")
     tasks, start = [], 0
-    for split, n in split_counts(config.scenes, config.split_ratios).items():
+    counts = split_counts(config.scenes, config.split_ratios)
+    order = ("test", "train", "val") if config.test_first else SPLITS
+    for split, n in ((s, counts[s]) for s in order):
         count = math.ceil(n / config.shard_size)
         challenge = config.split_kind(split) == "challenge"
         scene_seed = derive_seed(secret, config.dataset, split, "scenes") if challenge else config.seed

@@ -82,11 +82,27 @@ GENERATE_EXAMPLES = """
   shopvrb2 generate --scenes 50 --out demo          # a small SHOP-VRB2 set in ./demo
   shopvrb2 generate                                 # the full 12000-scene benchmark (2-3.5 h on 2 cores)
   shopvrb2 generate --dataset ycb-vrb               # the 30 YCB-VRB scenes
+  shopvrb2 generate --dataset ycb-vrb --train-scenes 330   # the same 30 test scenes + 300 train / 30 val
   shopvrb2 generate --scenes 12000 --workers 8 --resolution 848x480
   shopvrb2 generate --scenes 120 --families +stiffness --out stiff   # adds the stiffness families
 
 Rerun the same command after an interruption: finished shards are kept and the job resumes.
 """
+
+
+def _training_layout(dataset: str, scenes: int | None, split_ratios: str | None, train: int) -> tuple[int, str]:
+    """(--scenes, --split-ratios) for ``--train-scenes N``: the default test split plus N train/val scenes."""
+    from shopvrb2.errors import InvalidInputError
+    from shopvrb2.generators.config import DEFAULT_SCENES, DEFAULT_SPLIT_RATIOS
+
+    if DEFAULT_SPLIT_RATIOS[dataset][:2] != (0.0, 0.0):
+        raise InvalidInputError(f"--train-scenes is for datasets whose default is a test split only (ycb-vrb); "
+                                f"{dataset} has train/val splits: use --scenes and --split-ratios")
+    if train < 2 or scenes is not None or split_ratios is not None:
+        raise InvalidInputError("--train-scenes N (N >= 2) sets the layout itself: leave out --scenes and --split-ratios")
+    val = max(1, round(train / 11))
+    test = DEFAULT_SCENES[dataset]
+    return test + train, f"{train - val}:{val}:{test}"
 
 
 @app.command(epilog=GENERATE_EXAMPLES)
@@ -105,6 +121,7 @@ def generate(
     keyframe_format: Annotated[str, typer.Option(help="Keyframe RGB encoding: jpeg (quality 95) or png (lossless; slower, 4x the bytes). Depth is always 16-bit PNG.")] = "jpeg",
     secret: Annotated[Path | None, typer.Option(help="The organiser's secret file: the private (test) split becomes a challenge split drawn from it, with no public rows. Without it the test split is reproducible from the public seed.")] = None,
     weights: Annotated[str, typer.Option("--weights", help="Hidden-property profile: default (contents, wall and density variation, soft/firm variants; tasks balanced against appearance) or muble (the original SHOP-VRB2 rule, for comparison with the paper).")] = "default",
+    train_scenes: Annotated[int, typer.Option("--train-scenes", help="ycb-vrb: also make N training scenes (train:val 10:1), numbered after the fixed test split, which stays the default job's scenes.")] = 0,
 ) -> None:
     """Generate scenes (sample, place, settle in MuJoCo, render RGB-D + masks) into Parquet splits."""
     from shopvrb2.catalog import OBJECT_SETS
@@ -114,6 +131,8 @@ def generate(
 
     OBJECT_SETS.get(dataset)
     width, height = _parse_resolution(resolution)
+    if train_scenes:
+        scenes, split_ratios = _training_layout(dataset, scenes, split_ratios, train_scenes)
     secret_bytes = read_secret(secret) if secret is not None else None
     config = GenerateConfig(
         secret_id=secret_id(secret_bytes) if secret_bytes else "",
@@ -121,7 +140,7 @@ def generate(
         split_ratios=_parse_ratios(split_ratios) if split_ratios else DEFAULT_SPLIT_RATIOS[dataset],
         shard_size=shard_size, families=families, sequences=sequences,
         scene=SceneSettings(width=width, height=height, weight_profile=_weight_profile(weights)),
-        keyframe_format=keyframe_format,
+        keyframe_format=keyframe_format, test_first=bool(train_scenes),
     )
     n_workers = _workers(workers)
     out = out or Path("shopvrb2-data") / dataset

@@ -20,6 +20,10 @@ def render_card(manifest: Manifest) -> str:
     yaml_files = "\n".join(f"  - split: {s}\n    path: {SPLIT_GLOB.format(split=s)}" for s in published)
     counts = "\n".join(f"| {s} | {manifest.counts[s]} | {manifest.split_kind(s)} |" for s in splits)
     columns = "\n".join(f"| `{path}` | {kind} | {doc} |" for path, kind, doc in field_table(Scene))
+    layout = (f"\nThe test split's scenes are numbered first (0..{manifest.counts['test'] - 1}): they are the scenes of "
+              f"the test-only job with seed {manifest.seed} (`shopvrb2 generate --dataset {manifest.dataset}`), and the "
+              "train/val scenes are numbered after them, so no training scene is a test scene.\n"
+              if manifest.settings.get("test_first") else "")
     return f"""---
 configs:
 - config_name: default
@@ -59,7 +63,7 @@ still be scored by whoever holds it.
 | split | scenes | kind |
 |---|---|---|
 {counts}
-
+{layout}
 ## Columns
 
 | column | type | description |
