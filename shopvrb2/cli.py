@@ -494,9 +494,10 @@ def leaderboard(
 
 
 def _add_train_commands() -> None:
-    from shopvrb2.baselines.clier.command import train_app
+    from shopvrb2.baselines.clier.command import TABLES_EXAMPLES, tables, train_app
 
     app.add_typer(train_app, name="train")
+    app.command("tables", epilog=TABLES_EXAMPLES)(tables)
 
 
 _add_train_commands()

@@ -95,6 +95,7 @@ class ClierAgent:
     """CLIER's reasoning on the state track (see the module docstring)."""
 
     grants: tuple[str, ...] = ()  # the learned configuration needs no ground truth; --gt opens grants for ablations
+    tracks: tuple[str, ...] = ("state",)  # the tracks it runs (part 2's perception adds "vision")
 
     def __init__(self, checkpoint: str | Path | None = None) -> None:
         self.folder = Path(checkpoint or os.environ.get(CHECKPOINT_ENV) or SHIPPED)
@@ -109,8 +110,8 @@ class ClierAgent:
         return Planner(self.folder / "planner")
 
     def reset(self, episode: EpisodeInfo) -> None:
-        if episode.track != "state":
-            raise ValueError("this CLIER agent runs on the state track (part 2 adds perception)")
+        if episode.track not in self.tracks:
+            raise ValueError(f"this CLIER agent runs on the {', '.join(self.tracks)} track (part 2 adds perception)")
         torch.set_num_threads(1)
         self.graph = SceneGraph(episode.objects)
         granted = granted_program(episode)

@@ -77,3 +77,62 @@ def configure_evaluation(checkpoint: Path | None, gt: str) -> tuple[str, tuple[s
             digest.update((folder / module / WEIGHTS).read_bytes())
     os.environ[CHECKPOINT_ENV] = str(folder)
     return (f"weights={digest.hexdigest()[:12]}" if len(parts) < 2 else ""), parts
+
+
+TABLES_EXAMPLES = """
+[bold]Examples[/bold]
+
+  shopvrb2 tables --shop-vrb2 DATA --ycb-vrb YCB --out tables            # every row (vision rows need part 2)
+  shopvrb2 tables --shop-vrb2 DATA --rows shop-state,shop-state-gt-program --episodes 20 --out t
+  shopvrb2 tables --list                                                  # the rows
+
+Writes OUT/tables.md (ours next to the paper's), OUT/tables.json and one submission folder per row
+(OUT/ROW/, accepted by 'shopvrb2 verify OUT/ROW --data DIR'). A row that cannot run is named with the
+reason and the command exits 1.
+"""
+
+
+def tables(
+    shop_vrb2: Annotated[Path | None, typer.Option("--shop-vrb2", help="SHOP-VRB2 dataset folder (its reproducible test split is evaluated).")] = None,
+    ycb_vrb: Annotated[Path | None, typer.Option("--ycb-vrb", help="YCB-VRB dataset folder ('shopvrb2 generate --dataset ycb-vrb').")] = None,
+    out: Annotated[Path, typer.Option("--out", "-o", help="Folder for tables.md, tables.json and the rows' submissions.")] = Path("tables"),
+    rows: Annotated[str, typer.Option(help="Comma list of row ids (default: all; see --list).")] = "",
+    episodes: Annotated[int | None, typer.Option("--episodes", "-n", help="Only the first N test episodes per row (a partial, unranked run).")] = None,
+    seed: Annotated[int, typer.Option(help="Evaluation seed of every row (one seeded run each, no best-of-N).")] = 0,
+    workers: Annotated[int, typer.Option("--workers", "-w", help="Parallel workers per row (0 = inline).")] = 1,
+    checkpoint: Annotated[Path | None, typer.Option(help="CLIER checkpoint folder (default: the shipped one).")] = None,
+    list_rows: Annotated[bool, typer.Option("--list", help="Print the rows and exit.")] = False,
+) -> None:
+    """Run the evaluations behind the paper's Tables II and III (and the --disturb row); write them as Markdown and submissions."""
+    from shopvrb2.baselines.clier.tables import ROWS, run_tables
+    from shopvrb2.cli import console, err_console
+    from shopvrb2.errors import InvalidInputError
+
+    if list_rows:
+        for row in ROWS:
+            console.print(f"{row.id:40s} table {row.table:10s} {row.dataset:9s} {row.track:6s} "
+                          f"gt={','.join(row.gt) or '-'}{' --disturb' * row.disturb}", highlight=False, soft_wrap=True)
+        return
+    known = {r.id: r for r in ROWS}
+    wanted = [w.strip() for w in rows.split(",") if w.strip()] or list(known)
+    unknown = [w for w in wanted if w not in known]
+    if unknown:
+        raise InvalidInputError(f"--rows: unknown row {unknown[0]!r} (see 'shopvrb2 tables --list')")
+    if episodes is not None and episodes < 1 or workers < 0:
+        raise InvalidInputError("--episodes must be >= 1 and --workers >= 0")
+    data = {d: p for d, p in (("shop-vrb2", shop_vrb2), ("ycb-vrb", ycb_vrb)) if p is not None}
+
+    def report(outcome) -> None:
+        if outcome.error:
+            err_console.print(f"[red]row {outcome.row.id} not run[/red]: {outcome.error}", highlight=False, soft_wrap=True)
+        else:
+            rate = outcome.summary.overall
+            console.print(f"row {outcome.row.id}: {rate.successes}/{rate.n} ({100 * rate.rate:.1f} %, 95 % CI "
+                          f"{100 * rate.ci_low:.1f}-{100 * rate.ci_high:.1f}) in {outcome.seconds:.0f} s → {outcome.folder}/",
+                          highlight=False)
+
+    outcomes = run_tables([known[w] for w in wanted], data, out, episodes=episodes, seed=seed, workers=workers,
+                          checkpoint=checkpoint, on_row=report)
+    console.print(f"tables → {out / 'tables.md'}")
+    if any(o.error for o in outcomes):
+        raise typer.Exit(1)
