@@ -20,7 +20,7 @@ TRAIN_EXAMPLES = """
 
 Rerun the same command after an interruption: training resumes where it stopped, to the same weights.
 """
-EPOCHS = {"program": 12, "planner": 30}
+EPOCHS = {"program": 16, "planner": 30}
 BATCH = {"program": 128, "planner": 256}
 
 
@@ -30,7 +30,7 @@ def clier(
     out: Annotated[Path, typer.Option("--out", "-o", help="Checkpoint folder: OUT/program/ and OUT/planner/ (model.safetensors + card.json).")],
     module: Annotated[str, typer.Option(help="program, planner or all.")] = "all",
     seed: Annotated[int, typer.Option(help="Training seed (initial weights, batch order).")] = 0,
-    epochs: Annotated[int | None, typer.Option(help="Epochs (default: 12 for the program generator, 30 for the planner).")] = None,
+    epochs: Annotated[int | None, typer.Option(help="Epochs (default: 16 for the program generator, 30 for the planner).")] = None,
     threads: Annotated[int, typer.Option(help="torch CPU threads.")] = 1,
 ) -> None:
     """Train CLIER's learned modules on the train split, keep the best epoch on val, write checkpoints."""
