@@ -72,6 +72,8 @@ class GenerateConfig(BaseModel):
     levels: tuple[str, ...] = Field((), description="generalisation levels (templates/heldout/levels.yaml): one "
                                                     "private test split each, after the i.i.d. splits")
     level_episodes: int = Field(100, gt=0, description="episodes per family of each level split")
+    test_first: bool = Field(False, description="number the test split's scenes first (0, 1, ...), so they are the "
+                                                "scenes of a test-only job with the same seed, and train/val after them")
 
     @model_validator(mode="after")
     def _shard_fits(self) -> GenerateConfig:
@@ -144,4 +146,5 @@ class GenerateConfig(BaseModel):
 
     def recorded(self) -> dict:
         """The settings that determine the output bytes (stored in the manifest, checked on resume)."""
-        return self.model_dump(mode="json", exclude=None if self.levels else {"levels", "level_episodes"})
+        exclude = set() if self.levels else {"levels", "level_episodes"}
+        return self.model_dump(mode="json", exclude=exclude | (set() if self.test_first else {"test_first"}))

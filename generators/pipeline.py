@@ -125,12 +125,15 @@ def all_counts(config: GenerateConfig) -> dict[str, int]:
 
 
 def plan(config: GenerateConfig, out: Path, secret: bytes | None = None) -> list[ShardTask]:
-    """Shard tasks in index order: train scenes first, then val, then test, then the level splits. A
-    challenge split draws from seeds derived from ``secret``, and its scene rows go under private/."""
+    """Shard tasks in index order: train scenes first, then val, then test (with ``test_first``: test, then
+    train, then val), then the level splits. A challenge split draws from seeds derived from ``secret``, and
+    its scene rows go under private/."""
     if config.secret_id and (secret is None or secret_id(secret) != config.secret_id):
         raise InvalidInputError("this job's challenge splits need the organiser's secret (--secret FILE) it was started with")
     tasks, start = [], 0
-    for split, n in all_counts(config).items():
+    counts = all_counts(config)
+    order = ("test", "train", "val", *config.levels) if config.test_first else tuple(counts)
+    for split, n in ((s, counts[s]) for s in order):
         count = math.ceil(n / config.shard_size)
         challenge = config.split_kind(split) == "challenge"
         scene_seed = derive_seed(secret, config.dataset, split, "scenes") if challenge else config.seed

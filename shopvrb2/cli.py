@@ -82,12 +82,28 @@ GENERATE_EXAMPLES = """
   shopvrb2 generate --scenes 50 --out demo          # a small SHOP-VRB2 set in ./demo
   shopvrb2 generate                                 # the full 12000-scene benchmark (2-3.5 h on 2 cores)
   shopvrb2 generate --dataset ycb-vrb               # the 30 YCB-VRB scenes
+  shopvrb2 generate --dataset ycb-vrb --train-scenes 330   # the same 30 test scenes + 300 train / 30 val
   shopvrb2 generate --scenes 12000 --workers 8 --resolution 848x480
   shopvrb2 generate --scenes 120 --families +stiffness --out stiff   # adds the stiffness families
   shopvrb2 generate --scenes 1200 --levels all --level-episodes 20   # + the level test splits
 
 Rerun the same command after an interruption: finished shards are kept and the job resumes.
 """
+
+
+def _training_layout(dataset: str, scenes: int | None, split_ratios: str | None, train: int) -> tuple[int, str]:
+    """(--scenes, --split-ratios) for ``--train-scenes N``: the default test split plus N train/val scenes."""
+    from shopvrb2.errors import InvalidInputError
+    from shopvrb2.generators.config import DEFAULT_SCENES, DEFAULT_SPLIT_RATIOS
+
+    if DEFAULT_SPLIT_RATIOS[dataset][:2] != (0.0, 0.0):
+        raise InvalidInputError(f"--train-scenes is for datasets whose default is a test split only (ycb-vrb); "
+                                f"{dataset} has train/val splits: use --scenes and --split-ratios")
+    if train < 2 or scenes is not None or split_ratios is not None:
+        raise InvalidInputError("--train-scenes N (N >= 2) sets the layout itself: leave out --scenes and --split-ratios")
+    val = max(1, round(train / 11))
+    test = DEFAULT_SCENES[dataset]
+    return test + train, f"{train - val}:{val}:{test}"
 
 
 @app.command(epilog=GENERATE_EXAMPLES)
@@ -108,6 +124,7 @@ def generate(
     weights: Annotated[str, typer.Option("--weights", help="Hidden-property profile: default (contents, wall and density variation, soft/firm variants; tasks balanced against appearance) or muble (the original SHOP-VRB2 rule, for comparison with the paper).")] = "default",
     levels: Annotated[str, typer.Option("--levels", help="Generalisation levels to add as private test splits: all, or a comma list of names or numbers (docs/levels.md). Held-out combinations are then kept out of train, val and test.")] = "",
     level_episodes: Annotated[int, typer.Option("--level-episodes", help="Episodes per family of each level split.")] = 100,
+    train_scenes: Annotated[int, typer.Option("--train-scenes", help="ycb-vrb: also make N training scenes (train:val 10:1), numbered after the fixed test split, which stays the default job's scenes.")] = 0,
 ) -> None:
     """Generate scenes (sample, place, settle in MuJoCo, render RGB-D + masks) into Parquet splits."""
     from shopvrb2.catalog import OBJECT_SETS
@@ -117,6 +134,8 @@ def generate(
 
     OBJECT_SETS.get(dataset)
     width, height = _parse_resolution(resolution)
+    if train_scenes:
+        scenes, split_ratios = _training_layout(dataset, scenes, split_ratios, train_scenes)
     secret_bytes = read_secret(secret) if secret is not None else None
     config = GenerateConfig(
         secret_id=secret_id(secret_bytes) if secret_bytes else "",
@@ -125,7 +144,7 @@ def generate(
         shard_size=shard_size, families=families, sequences=sequences,
         scene=SceneSettings(width=width, height=height, weight_profile=_weight_profile(weights)),
         keyframe_format=keyframe_format, levels=tuple(p for p in levels.split(",") if p.strip()),
-        level_episodes=level_episodes,
+        level_episodes=level_episodes, test_first=bool(train_scenes),
     )
     n_workers = _workers(workers)
     out = out or Path("shopvrb2-data") / dataset
@@ -482,9 +501,10 @@ def leaderboard(
 
 
 def _add_train_commands() -> None:
-    from shopvrb2.baselines.clier.command import train_app
+    from shopvrb2.baselines.clier.command import TABLES_EXAMPLES, tables, train_app
 
     app.add_typer(train_app, name="train")
+    app.command("tables", epilog=TABLES_EXAMPLES)(tables)
 
 
 _add_train_commands()
