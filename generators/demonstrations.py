@@ -76,11 +76,14 @@ class KeyframeCamera:
         sim = self.sim
         data = sim.render_data()  # mirrored once for both passes
         rgb, depth = self.frames(data)
-        instance = self.renderer.instances_of(self.renderer.geom_ids(data))
         name = f"{scene_id}_{step:03d}"
         suffix = "jpg" if self.rgb_format == "jpeg" else "png"
+        geoms = self.renderer.geom_ids(data)
+        instance = self.renderer.instances_of(geoms)
+        world = self.renderer.world
         return (EncodedImage(bytes=rgb, path=f"{name}.{suffix}"), EncodedImage(bytes=depth, path=f"{name}_depth.png"),
-                [encode_rle(instance == slot) for slot in sim.render_slots])
+                [encode_rle(instance == slot) for slot in sim.render_slots],
+                encode_rle(np.isin(geoms, world.table_geoms)), encode_rle(np.isin(geoms, world.robot_geoms)))
 
     def close(self) -> None:
         self.renderer.close()
@@ -91,9 +94,11 @@ _NO_IMAGE = EncodedImage(bytes=b"", path="")
 
 def _keyframe(sim: Simulation, scene: Scene, step: int, action: Action, result: PrimitiveResult,
               camera: KeyframeCamera | None) -> Keyframe:
-    image, depth, masks = camera.observe(scene.scene_id, step) if camera else (_NO_IMAGE, _NO_IMAGE, [])
+    image, depth, masks, table, robot = (camera.observe(scene.scene_id, step) if camera
+                                         else (_NO_IMAGE, _NO_IMAGE, [], None, None))
     return Keyframe(scene_id=scene.scene_id, step=step, action=action, result=result, robot=sim.robot_state(),
-                    objects=sim.object_states(), image=image, depth=depth, masks=masks, sim_time=round(sim.sim_time, 4))
+                    objects=sim.object_states(), image=image, depth=depth, masks=masks, table_mask=table,
+                    robot_mask=robot, sim_time=round(sim.sim_time, 4))
 
 
 def demonstrate(sim: Simulation, scene: Scene, seed: int, camera: KeyframeCamera | None = None,

@@ -307,7 +307,7 @@ def evaluate(
     sandbox: Annotated[bool, typer.Option(help="Confine the agent's process with Landlock so it cannot read the dataset or the results (where the kernel allows).")] = True,
     sign_key: Annotated[Path | None, typer.Option(help="The organiser's Ed25519 private key ('shopvrb2 keygen'): sign the results.")] = None,
     checkpoint: Annotated[Path | None, typer.Option(help="clier only: a checkpoint folder from 'shopvrb2 train clier' (default: the shipped one).")] = None,
-    gt: Annotated[str, typer.Option(help="clier only: ablations with ground truth: program, or program,planner; opens those grants (unranked).")] = "",
+    gt: Annotated[str, typer.Option(help="clier only: ablations with ground truth, a comma list of program, planner, pose, attributes (pose and attributes: vision track); opens those grants (unranked).")] = "",
 ) -> None:
     """Run an agent closed-loop on a split; print the success and failure-type tables; write a submission."""
     if (checkpoint or gt) and agent != "clier":

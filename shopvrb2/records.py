@@ -260,6 +260,8 @@ class Keyframe(Record):
     image: Image
     depth: Image = Field(description="16-bit PNG depth in millimetres")
     masks: list[RLEMask] = Field(description="visible-pixel instance mask per object, in object order")
+    table_mask: RLEMask | None = Field(None, description="visible table pixels (format 2.1; None without a camera)")
+    robot_mask: RLEMask | None = Field(None, description="visible robot pixels (format 2.1; None without a camera)")
     sim_time: float = Field(description="simulated seconds since the episode start")
 
 

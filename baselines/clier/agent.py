@@ -10,6 +10,11 @@ Ablations (the paper's Table III) go through the evaluator's named grants (``sho
 program`` opens the ``program`` grant): with the ``program`` grant the ground-truth program in
 ``EpisodeInfo.granted`` replaces the seq2seq, with ``planner`` too the oracle's planner replaces the
 transformer. The run's metadata records the grants, and such runs are never ranked.
+
+On the vision track the scene graph comes from perception (:mod:`shopvrb2.baselines.clier.vision`:
+segmentation, attributes, pose, tracking) and targets leave as ``TargetEstimate``s; ``--gt pose`` (the
+``poses`` grant) replaces the perceived poses and ``--gt attributes`` (the ``attributes`` grant) the
+attribute head, each alone or with the others.
 """
 
 from __future__ import annotations
@@ -32,7 +37,9 @@ from shopvrb2.programs import ProgramNode, Status, nodes_from_strings
 from shopvrb2.records import AgentAction, EpisodeInfo, Observation
 
 CHECKPOINT_ENV = "SHOPVRB2_CLIER_CHECKPOINT"
-GT_PARTS = ("program", "planner")
+GT_PARTS = ("program", "planner", "pose", "attributes")
+#: the evaluator grant each ``--gt`` part opens
+GRANT_OF = {"program": "program", "planner": "planner", "pose": "poses", "attributes": "attributes"}
 
 
 def granted_program(episode: EpisodeInfo) -> list[ProgramNode] | None:
@@ -47,12 +54,21 @@ def planner_granted(episode: EpisodeInfo) -> bool:
 
 
 def parse_gt(text: str) -> tuple[str, ...]:
-    """``"program,planner"`` → ("program", "planner"); the planner ablation implies the program's."""
-    parts = tuple(p.strip() for p in text.split(",") if p.strip())
-    unknown = [p for p in parts if p not in GT_PARTS]
+    """``"program,planner"`` → ("program", "planner") in canonical order; the planner ablation implies the
+    program's."""
+    parts = {p.strip() for p in text.split(",") if p.strip()}
+    unknown = sorted(parts - set(GT_PARTS))
     if unknown:
-        raise InvalidInputError(f"--gt {text!r}: unknown part {unknown[0]!r}; use program, planner or program,planner")
-    return ("program", "planner") if "planner" in parts else parts
+        raise InvalidInputError(f"--gt {text!r}: unknown part {unknown[0]!r}; use a comma list of {', '.join(GT_PARTS)}")
+    if "planner" in parts:
+        parts.add("program")
+    return tuple(p for p in GT_PARTS if p in parts)
+
+
+def vision_gt(episode: EpisodeInfo) -> tuple[str, ...]:
+    """The perception parts replaced by opened grants: 'pose' (poses grant), 'attributes'."""
+    grants = episode.granted.grants if episode.granted is not None else []
+    return tuple(part for part in ("pose", "attributes") if GRANT_OF[part] in grants)
 
 
 class ProgramReader:
@@ -108,10 +124,22 @@ class ClierAgent:
     def planner(self) -> Planner:
         return Planner(self.folder / "planner")
 
+    @cached_property
+    def perception(self):
+        from shopvrb2.baselines.clier.perception.perceive import Perception
+
+        segmentation, _ = load_module(self.folder / "segmentation", "segmentation")
+        attributes, card = load_module(self.folder / "attributes", "attributes")
+        return Perception(segmentation, attributes, card["labels"])
+
     def reset(self, episode: EpisodeInfo) -> None:
-        if episode.track != "state":
-            raise ValueError("this CLIER agent runs on the state track (part 2 adds perception)")
         torch.set_num_threads(1)
+        self.scene = None
+        if episode.track == "vision":
+            from shopvrb2.baselines.clier.vision import VisionScene
+
+            gt = vision_gt(episode)
+            self.scene = VisionScene(episode, None if set(gt) == {"pose", "attributes"} else self.perception, gt)
         self.graph = SceneGraph(episode.objects)
         granted = granted_program(episode)
         self.program = granted if granted is not None else self.reader(episode.instruction)
@@ -120,6 +148,12 @@ class ClierAgent:
     def act(self, observation: Observation) -> AgentAction:
         if self.program is None:
             return give_up("program_error")
+        if self.scene is not None:  # vision: the graph from perception, as the state track would report it
+            observation = observation.model_copy(update={"objects": self.scene.states(observation)})
+            if not observation.objects:
+                return give_up("recognition_error")
+            if not self.graph.objects:
+                self.graph = SceneGraph(self.scene.objects)
         self.graph.update(observation)
         result = self.graph.run(self.program)
         if result.status == Status.FAILURE:
@@ -129,9 +163,20 @@ class ClierAgent:
         if self.oracle_planner:
             self.stats["oracle_planner"] += 1
             action = oracle.next_action(oracle_view(observation), result)
-            return done() if action is None else primitive(action.primitive, action.target, action.side)
-        self.stats["network"] += 1
-        return self.planner(observation, sub_goal(result, observation))
+            chosen = done() if action is None else primitive(action.primitive, action.target, action.side)
+        else:
+            self.stats["network"] += 1
+            chosen = self.planner(observation, sub_goal(result, observation))
+        return chosen if self.scene is None else self._with_estimate(chosen)
+
+    def _with_estimate(self, action: AgentAction) -> AgentAction:
+        """A vision-track action: the target index becomes the tracked object's estimate."""
+        if action.kind != "primitive" or action.target < 0:
+            return action
+        if action.primitive not in ("move", "approach"):  # the other primitives act on what is held or approached
+            return primitive(action.primitive)
+        estimate = self.scene.estimate(action.target)
+        return give_up("recognition_error") if estimate is None else primitive(action.primitive, estimate=estimate)
 
 
 def oracle_view(observation: Observation):

@@ -21,7 +21,7 @@ from shopvrb2.errors import InvalidInputError
 from shopvrb2.io.layout import atomic_write_bytes, atomic_write_text
 from shopvrb2.programs.program import nodes_from_strings
 
-MODULES = ("program", "planner")
+MODULES = ("program", "planner", "segmentation", "attributes")
 WEIGHTS, CARD = "model.safetensors", "card.json"
 SHIPPED = Path(__file__).parent / "checkpoints"
 
@@ -74,6 +74,17 @@ def _model_for(folder: Path, card: dict) -> torch.nn.Module:
             _expect(folder, "input and output sizes", (config["goal_features"], config["object_features"],
                     config["n_actions"]), (len(GOAL_FEATURES), len(OBJECT_FEATURES), len(ACTIONS)))
             return ActionPlanner(**config)
+        if card.get("module") == "segmentation":
+            from shopvrb2.baselines.clier.perception.segmentation import CLASSES, SegmentationNet
+
+            _expect(folder, "pixel classes", card["classes"], list(CLASSES))
+            return SegmentationNet(**config)
+        if card.get("module") == "attributes":
+            from shopvrb2.baselines.clier.perception.attributes import ATTRIBUTES, AttributeNet
+
+            _expect(folder, "attribute heads", sorted(card["labels"]), sorted(ATTRIBUTES))
+            _expect(folder, "head sizes", config["classes"], {a: len(card["labels"][a]) for a in ATTRIBUTES})
+            return AttributeNet(**config)
     except (KeyError, TypeError) as exc:
         raise CheckpointError(f"{folder}: the card lacks {exc}; retrain with 'shopvrb2 train clier'") from None
     raise CheckpointError(f"{folder}: card module {card.get('module')!r} is not one of {', '.join(MODULES)}")

@@ -20,15 +20,16 @@ TRAIN_EXAMPLES = """
 
 Rerun the same command after an interruption: training resumes where it stopped, to the same weights.
 """
-EPOCHS = {"program": 12, "planner": 30}
-BATCH = {"program": 128, "planner": 256}
+EPOCHS = {"program": 12, "planner": 30, "segmentation": 8, "attributes": 15}
+BATCH = {"program": 128, "planner": 256, "segmentation": 8, "attributes": 64}
 
 
 @train_app.command("clier", epilog=TRAIN_EXAMPLES)
 def clier(
     data: Annotated[Path, typer.Option(help="Dataset folder written by 'shopvrb2 generate' (train and val splits with demonstrations).")],
     out: Annotated[Path, typer.Option("--out", "-o", help="Checkpoint folder: OUT/program/ and OUT/planner/ (model.safetensors + card.json).")],
-    module: Annotated[str, typer.Option(help="program, planner or all.")] = "all",
+    module: Annotated[str, typer.Option(help="program, planner, segmentation, attributes or all (program and planner; "
+                                        "the perception modules train on their own).")] = "all",
     seed: Annotated[int, typer.Option(help="Training seed (initial weights, batch order).")] = 0,
     epochs: Annotated[int | None, typer.Option(help="Epochs (default: 12 for the program generator, 30 for the planner).")] = None,
     threads: Annotated[int, typer.Option(help="torch CPU threads.")] = 1,
@@ -41,7 +42,7 @@ def clier(
 
     modules = ("program", "planner") if module == "all" else (module,)
     if any(m not in EPOCHS for m in modules):
-        raise InvalidInputError(f"--module {module!r}: use program, planner or all")
+        raise InvalidInputError(f"--module {module!r}: use program, planner, segmentation, attributes or all")
     if epochs is not None and epochs < 1 or threads < 1:
         raise InvalidInputError("--epochs and --threads must be >= 1")
     command = shlex.join(["shopvrb2", *sys.argv[1:]])
@@ -65,15 +66,17 @@ def configure_evaluation(checkpoint: Path | None, gt: str) -> tuple[str, tuple[s
     import hashlib
     import os
 
-    from shopvrb2.baselines.clier.agent import CHECKPOINT_ENV, parse_gt
+    from shopvrb2.baselines.clier.agent import CHECKPOINT_ENV, GRANT_OF, parse_gt
     from shopvrb2.baselines.clier.checkpoint import SHIPPED, WEIGHTS, load_module
 
     parts = parse_gt(gt)
     folder = (checkpoint or SHIPPED).resolve()
     digest = hashlib.sha256()
-    for module in ("program", "planner"):
-        if module not in parts:
-            load_module(folder / module, module)
-            digest.update((folder / module / WEIGHTS).read_bytes())
+    learned = [m for m in ("program", "planner") if m not in parts]
+    if not {"pose", "attributes"} <= set(parts):  # the vision track's perception (skipped when both are granted)
+        learned += [m for m in ("segmentation", "attributes") if (folder / m / WEIGHTS).is_file()]
+    for module in learned:
+        load_module(folder / module, module)
+        digest.update((folder / module / WEIGHTS).read_bytes())
     os.environ[CHECKPOINT_ENV] = str(folder)
-    return (f"weights={digest.hexdigest()[:12]}" if len(parts) < 2 else ""), parts
+    return (f"weights={digest.hexdigest()[:12]}" if learned else ""), tuple(GRANT_OF[p] for p in parts)

@@ -140,6 +140,12 @@ def _planner_setup(settings: TrainSettings) -> tuple[Callable[[], torch.nn.Modul
             Batches(tensors, loss, lambda m: planner_accuracy(m, val), "val_next_action_accuracy"), card)
 
 
+def _perception_setups() -> dict:
+    from shopvrb2.baselines.clier.perception.training import attributes_setup, segmentation_setup
+
+    return {"segmentation": segmentation_setup, "attributes": attributes_setup}
+
+
 SETUPS = {"program": _program_setup, "planner": _planner_setup}
 
 
@@ -157,7 +163,7 @@ def train_module(settings: TrainSettings, out: Path, command: str = "", *,
     torch.set_num_threads(settings.threads)
     folder = out / settings.module
     state_path = folder / STATE
-    make_model, batches, card_extra = SETUPS[settings.module](settings)
+    make_model, batches, card_extra = {**SETUPS, **_perception_setups()}[settings.module](settings)
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(settings.seed)
         model = make_model()

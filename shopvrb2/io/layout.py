@@ -23,7 +23,9 @@ from pathlib import Path
 
 from shopvrb2.errors import OutputDirError
 
-FORMAT_VERSION = "2.0"  # 2.0: private splits (reproducible / challenge), no wrist force in keyframes, hidden fill
+FORMAT_VERSION = "2.1"  # 2.0: private splits (reproducible / challenge), no wrist force in keyframes, hidden fill
+# 2.1: keyframes carry table and robot masks
+OLDEST_READABLE = (2, 1)
 CARD_PATH = "README.md"
 MANIFEST_PATH = "manifest.json"
 JOB_PATH = ".shopvrb2-job.json"
@@ -97,3 +99,12 @@ def claim_output(out: Path, settings: dict) -> None:
         raise OutputDirError(f"--out {out} already holds other files ({shown}); choose an empty or new folder")
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(job_file, json.dumps(settings, indent=2, sort_keys=True) + "\n")
+
+
+def format_readable(version: str) -> bool:
+    """Whether this shopvrb2 reads a dataset of format ``version`` (same major, at least ``OLDEST_READABLE``)."""
+    try:
+        major, minor = (int(p) for p in version.split(".")[:2])
+    except ValueError:
+        return False
+    return major == OLDEST_READABLE[0] and minor >= OLDEST_READABLE[1]

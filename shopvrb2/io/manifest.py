@@ -8,7 +8,7 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
 from shopvrb2.errors import DatasetFileError
-from shopvrb2.io.layout import CARD_PATH, FORMAT_VERSION, MANIFEST_PATH, atomic_write_text
+from shopvrb2.io.layout import CARD_PATH, FORMAT_VERSION, MANIFEST_PATH, atomic_write_text, format_readable
 
 
 class ShardEntry(BaseModel):
@@ -69,8 +69,9 @@ def read_manifest(root: Path) -> Manifest:
     try:
         payload = json.loads(path.read_text())
         version = str(payload.get("format_version", "?")) if isinstance(payload, dict) else "?"
-        if version.split(".")[0] != FORMAT_VERSION.split(".")[0]:
-            raise DatasetFileError(f"{root}: dataset format {version}, this shopvrb2 reads format {FORMAT_VERSION}; "
+        if not format_readable(version):
+            raise DatasetFileError(f"{root}: dataset format {version}, this shopvrb2 reads format {FORMAT_VERSION} "
+                                   "(2.1 added keyframe table/robot masks); "
                                    "regenerate it with 'shopvrb2 generate' (same seed and settings) or install the "
                                    "shopvrb2 that wrote it")
         return Manifest.model_validate(payload)

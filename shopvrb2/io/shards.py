@@ -10,7 +10,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from shopvrb2.errors import DatasetFileError
-from shopvrb2.io.layout import FORMAT_VERSION, atomic_write_bytes
+from shopvrb2.io.layout import FORMAT_VERSION, atomic_write_bytes, format_readable
 from shopvrb2.records import SCHEMA_VERSION, Record, Scene, arrow_schema, hf_features
 
 ROW_GROUP_SIZE = 20  # scenes per row group: a reader can fetch a few scenes without the whole shard
@@ -54,9 +54,9 @@ def read_table(path: Path, columns: list[str] | None = None) -> pa.Table:
     if info is None:
         raise DatasetFileError(f"{path}: Parquet file without shopvrb2 metadata; it was not written by shopvrb2")
     version = json.loads(info)["format_version"]
-    if version.split(".")[0] != FORMAT_VERSION.split(".")[0]:
-        raise DatasetFileError(f"{path}: format version {version} is not readable by this shopvrb2 (format {FORMAT_VERSION}); "
-                               "regenerate the dataset or install the matching shopvrb2")
+    if not format_readable(version):
+        raise DatasetFileError(f"{path}: format version {version} is not readable by this shopvrb2 (format {FORMAT_VERSION}; "
+                               "2.1 added keyframe table/robot masks); regenerate the dataset or install the matching shopvrb2")
     return table
 
 

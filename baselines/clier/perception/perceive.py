@@ -1,0 +1,66 @@
+"""One keyframe's perception: segment, then per instance the attributes and the pose.
+
+Opaque objects take the geometric pose of :mod:`pose` (depth); an object whose mask sees through to the
+table (glass) takes its position where the ray through the attribute network's predicted bottom-centre
+pixel meets the table, and its box from the network's regressed extent.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from shopvrb2.baselines.clier.perception.attributes import ATTRIBUTES, AttributeNet, crop, projected_pixel
+from shopvrb2.baselines.clier.perception.frames import decode, network_input, world_points
+from shopvrb2.baselines.clier.perception.pose import SEE_THROUGH_M, SEE_THROUGH_SHARE, Pose, estimate_pose, ray_to_table
+from shopvrb2.baselines.clier.perception.segmentation import SegmentationNet, segment
+from shopvrb2.records import Camera
+
+
+@dataclass(frozen=True)
+class Detection:
+    """A perceived object: mask, segmentation score, attributes (with their probabilities) and pose."""
+
+    mask: np.ndarray
+    score: float
+    attributes: dict[str, str]
+    confidence: dict[str, float]
+    pose: Pose
+
+
+class Perception:
+    """The trained segmentation and attribute networks with the label space of their card."""
+
+    def __init__(self, segmentation: SegmentationNet, attributes: AttributeNet, labels: dict[str, list[str]]) -> None:
+        self.segmentation, self.attributes, self.labels = segmentation.eval(), attributes.eval(), labels
+
+    def frame(self, camera: Camera, rgb_png: bytes, depth_png: bytes) -> list[Detection]:
+        rgb, depth = decode(rgb_png, depth_png)
+        if (depth.shape[1], depth.shape[0]) != (camera.width, camera.height):
+            camera = camera.resized(depth.shape[1], depth.shape[0])
+        points = world_points(camera, depth)
+        instances = segment(self.segmentation, network_input(rgb, depth, points), points, depth)
+        crops = [crop(rgb, depth, points, inst.mask) for inst in instances]
+        if not instances:
+            return []
+        with torch.no_grad():
+            logits, regressed = self.attributes(torch.from_numpy(np.stack([c.image for c in crops])),
+                                                torch.from_numpy(np.stack([c.extras for c in crops])))
+        regressed = regressed.numpy()
+        found = []
+        for k, (inst, c) in enumerate(zip(instances, crops, strict=True)):
+            attrs, conf = {}, {}
+            for name in ATTRIBUTES:
+                p = torch.softmax(logits[name][k], 0)
+                attrs[name], conf[name] = self.labels[name][int(p.argmax())], float(p.max())
+            see_through = np.mean(points[inst.mask][:, 2] < SEE_THROUGH_M) > SEE_THROUGH_SHARE
+            pose = None if see_through else estimate_pose(points, inst.mask)
+            if pose is None:
+                u, v = projected_pixel(regressed[k], c.box)
+                x, y = ray_to_table(camera, u, v)
+                box = tuple(float(max(b, 0.05)) / 10 for b in regressed[k][2:])
+                pose = Pose((x, y, 0.0), 0.0, box)
+            found.append(Detection(inst.mask, inst.score, attrs, conf, pose))
+        return found

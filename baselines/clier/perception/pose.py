@@ -1,0 +1,79 @@
+"""Geometric pose of a segmented object from its mask, the depth and the camera.
+
+The mask's pixels are back-projected to the world. The footprint is the minimum-area rectangle around
+their x-y positions (robust percentiles drop stray edge pixels); its centre gives the position and its
+angle the yaw, and the object's bottom is the lowest of its points (the camera looks down at an angle, so
+sides are seen down to near the support). Round objects have no meaningful yaw: it is reported as 0.
+
+Transparent objects return the depth of what is behind them (most of their points lie on the table):
+their position comes instead from a pixel the attribute network predicts, through :func:`ray_to_table`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from shopvrb2.records import Camera, TargetEstimate
+
+TRIM = 2.0  # percent of points dropped at each end, per axis
+ROUND_SHAPES = frozenset({"cylindrical", "hemisphere"})
+SEE_THROUGH_M = 0.004  # points lower than this are the table seen through the object
+SEE_THROUGH_SHARE = 0.4
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Bottom-centre position (world, m), yaw (rad), extent along the object's own x, y, z (m)."""
+
+    position: tuple[float, float, float]
+    yaw: float
+    size: tuple[float, float, float]
+
+    @property
+    def aabb(self) -> tuple[np.ndarray, np.ndarray]:
+        """The world axis-aligned box of the oriented box."""
+        c, s = abs(np.cos(self.yaw)), abs(np.sin(self.yaw))
+        half = np.array([c * self.size[0] + s * self.size[1], s * self.size[0] + c * self.size[1]]) / 2
+        x, y, z = self.position
+        return np.array([x - half[0], y - half[1], z]), np.array([x + half[0], y + half[1], z + self.size[2]])
+
+    def estimate(self, category: str, round_shape: bool = False) -> TargetEstimate:
+        yaw = 0.0 if round_shape else self.yaw
+        return TargetEstimate(position=self.position, orientation=(float(np.cos(yaw / 2)), 0.0, 0.0, float(np.sin(yaw / 2))),
+                              size=self.size, category=category)
+
+
+def _rays(camera: Camera, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World origin (3,) and directions (N, 3) of the rays through pixels (u, v)."""
+    extrinsic = np.asarray(camera.world_to_camera, dtype=np.float64).reshape(4, 4)
+    rotation, translation = extrinsic[:3, :3], extrinsic[:3, 3]
+    cam = np.stack([(u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, np.ones_like(u, dtype=np.float64)], -1)
+    return -rotation.T @ translation, cam @ rotation
+
+
+def ray_to_table(camera: Camera, u: float, v: float) -> tuple[float, float]:
+    """Where the ray through pixel (u, v) meets the table plane z = 0 (x, y in the world)."""
+    origin, ray = _rays(camera, np.array([u], np.float64), np.array([v], np.float64))
+    t = -origin[2] / min(ray[0, 2], -1e-6)
+    return float(origin[0] + t * ray[0, 0]), float(origin[1] + t * ray[0, 1])
+
+
+def estimate_pose(points: np.ndarray, mask: np.ndarray) -> Pose | None:
+    """The pose of the object whose pixels are ``mask`` in the world ``points`` (H, W, 3); None if too few."""
+    xyz = points[mask]
+    if len(xyz) < 8:
+        return None
+    lo, hi = np.percentile(xyz, TRIM, axis=0), np.percentile(xyz, 100 - TRIM, axis=0)
+    inside = np.all((xyz >= lo) & (xyz <= hi), axis=1)
+    xyz = xyz[inside] if inside.sum() >= 8 else xyz
+    (cx, cy), (a, b), angle = cv2.minAreaRect(xyz[:, :2].astype(np.float32))
+    yaw = np.deg2rad(angle)
+    if a < b:  # own x along the long side
+        a, b, yaw = b, a, yaw + np.pi / 2
+    yaw = float((yaw + np.pi / 2) % np.pi - np.pi / 2)
+    bottom = max(0.0, float(np.percentile(xyz[:, 2], 1)))
+    top = float(np.percentile(xyz[:, 2], 99))
+    return Pose((float(cx), float(cy), bottom), yaw, (float(a), float(b), max(top - bottom, 0.005)))

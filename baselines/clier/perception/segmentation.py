@@ -1,0 +1,125 @@
+"""Instance segmentation: a small encoder-decoder predicting per-pixel class and object boundaries, grouped
+into instances by connected components.
+
+The network (a four-level U-Net, about 60 k parameters) runs at half the frame size on RGB, depth and
+height above the table. Its classes are background, table, robot and object (table and robot are
+predicted so that they can be discarded); a second output marks object pixels that border another object,
+which splits touching or stacked objects. Instances are the connected components of object pixels off
+the boundaries, grown back over the boundary pixels, then brought to full resolution and trimmed to
+pixels standing above the table.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import torch
+from torch import nn
+
+from shopvrb2.baselines.clier.perception.frames import CHANNELS, SCALE
+
+CLASSES = ("background", "table", "robot", "object")
+OBJECT = CLASSES.index("object")
+MIN_PIXELS = 3  # at half resolution
+ABOVE_TABLE_M = 0.003
+
+
+def _block(cin: int, cout: int, stride: int = 1) -> nn.Sequential:
+    # group norm: the same in training (on patches) and at run time (on whole frames), unlike batch norm
+    return nn.Sequential(nn.Conv2d(cin, cout, 3, stride, 1, bias=False), nn.GroupNorm(2, cout), nn.ReLU(inplace=True))
+
+
+class SegmentationNet(nn.Module):
+    """(B, CHANNELS, H, W) → (B, len(CLASSES) + 1, H, W): class logits and a boundary logit."""
+
+    def __init__(self, width: int = 8) -> None:
+        super().__init__()
+        self.config = {"width": width}
+        w = width
+        self.e1 = _block(CHANNELS, w)
+        self.e2 = nn.Sequential(_block(w, 2 * w, 2), _block(2 * w, 2 * w))
+        self.e3 = nn.Sequential(_block(2 * w, 4 * w, 2), _block(4 * w, 4 * w))
+        self.e4 = nn.Sequential(_block(4 * w, 4 * w, 2), _block(4 * w, 4 * w))
+        self.d3 = _block(8 * w, 4 * w)
+        self.d2 = _block(6 * w, 2 * w)
+        self.d1 = _block(3 * w, w)
+        self.head = nn.Conv2d(w, len(CLASSES) + 1, 1)
+
+    @staticmethod
+    def _up(x: torch.Tensor, like: torch.Tensor) -> torch.Tensor:
+        return nn.functional.interpolate(x, size=like.shape[-2:], mode="nearest")
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        e1 = self.e1(x)
+        e2 = self.e2(e1)
+        e3 = self.e3(e2)
+        e4 = self.e4(e3)
+        d3 = self.d3(torch.cat([self._up(e4, e3), e3], 1))
+        d2 = self.d2(torch.cat([self._up(d3, e2), e2], 1))
+        d1 = self.d1(torch.cat([self._up(d2, e1), e1], 1))
+        return self.head(d1)
+
+
+def targets(instance: np.ndarray, table: np.ndarray, robot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Half-resolution training targets from full-resolution labels: the class map (int64) and the boundary
+    map (float32: object pixels with another object among their 8 neighbours). ``instance`` is (H, W) int
+    with -1 off objects."""
+    sub = (slice(SCALE // 2, None, SCALE), slice(SCALE // 2, None, SCALE))
+    inst = instance[sub]
+    cls = np.zeros(inst.shape, np.int64)
+    cls[table[sub]] = CLASSES.index("table")
+    cls[robot[sub]] = CLASSES.index("robot")
+    cls[inst >= 0] = OBJECT
+    padded = np.pad(inst, 1, constant_values=-1)
+    boundary = np.zeros(inst.shape, bool)
+    h, w = inst.shape
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            other = padded[1 + dy:1 + dy + h, 1 + dx:1 + dx + w]
+            boundary |= (other >= 0) & (other != inst)
+    boundary &= inst >= 0
+    return cls, boundary.astype(np.float32)
+
+
+@dataclass(frozen=True)
+class Instance:
+    """One segmented object: its full-resolution mask and the network's mean object probability."""
+
+    mask: np.ndarray
+    score: float
+
+
+def group(logits: np.ndarray, points: np.ndarray, depth: np.ndarray) -> list[Instance]:
+    """Instances from the network's output (len(CLASSES) + 1, h, w) and the full-resolution world points."""
+    probs = np.exp(logits[:-1] - logits[:-1].max(0))
+    probs /= probs.sum(0)
+    is_object = probs.argmax(0) == OBJECT
+    core = is_object & (logits[-1] < 0)
+    count, labels = cv2.connectedComponents(core.astype(np.uint8), connectivity=4)
+    sizes = np.bincount(labels.ravel(), minlength=count)
+    keep = np.flatnonzero(sizes >= MIN_PIXELS)
+    keep = keep[keep > 0]
+    lut = np.zeros(count, np.int32)
+    lut[keep] = np.arange(1, len(keep) + 1)
+    labels = lut[labels]
+    for _ in range(3):  # grow the components back over the boundary pixels
+        grown = cv2.dilate(labels.astype(np.uint16), np.ones((3, 3), np.uint8)).astype(np.int32)
+        labels = np.where((labels == 0) & is_object, grown, labels)
+    h, w = depth.shape
+    full = cv2.resize(labels.astype(np.uint16), (w, h), interpolation=cv2.INTER_NEAREST).astype(np.int32)
+    full[(depth <= 0) | (points[..., 2] < ABOVE_TABLE_M)] = 0
+    found = []
+    for k in range(1, len(keep) + 1):
+        mask = full == k
+        if mask.sum() >= MIN_PIXELS * SCALE * SCALE:
+            found.append(Instance(mask, float(probs[OBJECT][labels == k].mean())))
+    return found
+
+
+def segment(model: SegmentationNet, inputs: np.ndarray, points: np.ndarray, depth: np.ndarray) -> list[Instance]:
+    """Run the network on one frame's input and group its output."""
+    with torch.no_grad():
+        logits = model(torch.from_numpy(inputs)[None])[0].numpy()
+    return group(logits, points, depth)

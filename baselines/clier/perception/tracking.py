@@ -1,0 +1,86 @@
+"""Identities across keyframes: each object keeps the index it got on the first keyframe.
+
+Detections are matched to tracks by the Hungarian algorithm on the x-y distance to each track's predicted
+position (a name that differs costs extra). The held object's prediction moves with the gripper, so it
+stays itself while carried; a track without a match (hidden by the arm) keeps its last pose. Attributes are
+those of the track's largest sighting. Detections that match no track after the first keyframe are left
+out: the scene's objects are fixed when the instruction is given.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from shopvrb2.baselines.clier.perception.perceive import Detection
+from shopvrb2.baselines.clier.perception.pose import Pose
+
+GATE_M = 0.10
+NAME_COST_M = 0.05
+
+
+@dataclass
+class Track:
+    """One object as the agent follows it."""
+
+    index: int
+    pose: Pose
+    attributes: dict[str, str]
+    area: int
+    seen: bool = True
+
+
+class Tracker:
+    """Keeps object identities over one episode (see the module docstring)."""
+
+    def __init__(self) -> None:
+        self.tracks: list[Track] = []
+        self.held: int | None = None
+        self._grip: np.ndarray | None = None  # held object's position minus the grip site's, at the grasp
+
+    def start(self, poses: list[Pose], attributes: list[dict[str, str]]) -> None:
+        """Begin with known objects (index = list position) instead of the first keyframe's detections."""
+        self.tracks = [Track(i, p, dict(a), 0) for i, (p, a) in enumerate(zip(poses, attributes, strict=True))]
+
+    def grasp(self, index: int | None, eef: tuple[float, float, float]) -> None:
+        """The gripper took ``index`` (None: released)."""
+        self.held = index
+        known = index is not None and index < len(self.tracks)
+        self._grip = np.asarray(self.tracks[index].pose.position) - np.asarray(eef) if known else None
+
+    def _predicted(self, track: Track, eef: np.ndarray) -> np.ndarray:
+        if track.index == self.held and self._grip is not None:
+            return eef + self._grip
+        return np.asarray(track.pose.position)
+
+    def update(self, detections: list[Detection], eef: tuple[float, float, float]) -> list[Track]:
+        """Take one keyframe's detections; return the tracks in index order."""
+        eef = np.asarray(eef)
+        if not self.tracks:
+            ordered = sorted(detections, key=lambda d: (round(d.pose.position[1], 3), d.pose.position[0]))
+            self.tracks = [Track(i, d.pose, dict(d.attributes), int(d.mask.sum())) for i, d in enumerate(ordered)]
+            return self.tracks
+        cost = np.full((len(self.tracks), max(1, len(detections))), 1e3)
+        for i, track in enumerate(self.tracks):
+            predicted = self._predicted(track, eef)
+            for j, d in enumerate(detections):
+                distance = float(np.linalg.norm(predicted[:2] - np.asarray(d.pose.position[:2])))
+                cost[i, j] = distance + (NAME_COST_M if d.attributes.get("name") != track.attributes.get("name") else 0.0)
+        matched = set()
+        if detections:
+            for i, j in zip(*linear_sum_assignment(cost), strict=True):
+                if cost[i, j] <= GATE_M + NAME_COST_M:
+                    matched.add(i)
+                    track, d = self.tracks[i], detections[j]
+                    track.pose, track.seen = d.pose, True
+                    if d.mask.sum() > track.area:
+                        track.attributes, track.area = dict(d.attributes), int(d.mask.sum())
+        for i, track in enumerate(self.tracks):
+            if i not in matched:
+                track.seen = False
+                if track.index == self.held and self._grip is not None:
+                    p = eef + self._grip
+                    track.pose = Pose((float(p[0]), float(p[1]), float(p[2])), track.pose.yaw, track.pose.size)
+        return self.tracks

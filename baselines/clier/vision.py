@@ -1,0 +1,160 @@
+"""CLIER's scene graph on the vision track: perceived objects as the state-track records the reasoning uses.
+
+Each keyframe, :class:`VisionScene` turns perception (or, under the ``poses`` / ``attributes`` grants,
+the ground truth they open) into ``VisibleObject``s (fixed at the first keyframe) and ``ObjectState``s, so
+that the program executor and the planner run unchanged. What the state track reports as flags comes
+from the agent's own action history and geometry: ``approached`` after a successful approach, held after
+a successful close, ``raised`` after a lift, ``gripper_over`` from the grip site above the perceived
+footprint, contacts from the perceived boxes. Measurements attach to the held object's track. Targets
+leave as ``TargetEstimate``s of the tracked pose.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from shopvrb2.baselines.clier.perception.perceive import Detection, Perception
+from shopvrb2.baselines.clier.perception.pose import ROUND_SHAPES, Pose
+from shopvrb2.baselines.clier.perception.tracking import Tracker
+from shopvrb2.records import EpisodeInfo, ObjectState, Observation, TargetEstimate, VisibleObject
+
+ON_TABLE_M, CONTACT_M = 0.012, 0.015
+
+
+def _overlap(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> bool:
+    return bool(np.all(a[0][:2] < b[1][:2]) and np.all(b[0][:2] < a[1][:2]))
+
+
+def _pose_of_state(state: ObjectState, bbox: tuple[float, float, float] | None) -> Pose:
+    """A ground-truth state as a pose (own-axis box from the granted bbox, else from the world box)."""
+    w, x, y, z = state.orientation
+    yaw = float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+    lo, hi = np.asarray(state.aabb_min), np.asarray(state.aabb_max)
+    size = tuple(float(v) for v in (bbox or (hi - lo)))
+    return Pose(tuple(float(v) for v in state.position), yaw if bbox else 0.0, size)
+
+
+class VisionScene:
+    """One episode's perceived scene (see the module docstring)."""
+
+    def __init__(self, episode: EpisodeInfo, perception: Perception | None, gt: tuple[str, ...]) -> None:
+        self.camera, self.perception = episode.camera, perception
+        self.gt_pose, self.gt_attributes = "pose" in gt, "attributes" in gt
+        self.granted = {o.index: o for o in episode.granted.objects} if self.gt_attributes else {}
+        self.tracker = Tracker()
+        self.objects: list[VisibleObject] = []
+        self.weight: dict[int, float] = {}
+        self.stiffness: dict[int, float] = {}
+        self.approached: int | None = None
+        self.raised = False
+        self.poses: list[Pose] = []
+
+    # --- what is seen ----------------------------------------------------------------------------
+    def _detect(self, observation: Observation) -> list[Detection]:
+        return self.perception.frame(self.camera, observation.rgb, observation.depth)
+
+    def _first(self, observation: Observation) -> None:
+        """Fix the objects: their indices and visible attributes."""
+        if self.gt_attributes:
+            self.objects = [VisibleObject(**{k: getattr(o, k) for k in VisibleObject.model_fields}) for o in self.granted.values()]
+            if not self.gt_pose:  # the tracks take the granted objects' indices, matched by initial position
+                granted = list(self.granted.values())
+                aligned = self._align(self._detect(observation), [o.position for o in granted])
+                self.tracker.start([d.pose if d else Pose(o.position, 0.0, o.bbox) for o, d in zip(granted, aligned, strict=True)],
+                                   [{"name": o.name} for o in granted])
+            return
+        detections = self._detect(observation)
+        if self.gt_pose:  # perceived attributes, attached to the granted states by position
+            states = observation.granted_objects
+            aligned = self._align(detections, [s.position for s in states])
+            self.objects = [VisibleObject(index=s.index, **self._attributes(d)) for s, d in zip(states, aligned, strict=True)]
+            return
+        tracks = self.tracker.update(detections, observation.robot.eef_position)
+        self.objects = [VisibleObject(index=t.index, **t.attributes) for t in tracks]
+
+    @staticmethod
+    def _attributes(detection: Detection | None) -> dict[str, str]:
+        keys = ("name", "shape", "size", "material", "colour")
+        return {k: detection.attributes[k] if detection else "" for k in keys}
+
+    @staticmethod
+    def _align(detections: list[Detection], positions) -> list[Detection | None]:
+        """The detection nearest each position (Hungarian on x-y distance; None where none is near)."""
+        out: list[Detection | None] = [None] * len(positions)
+        if not detections:
+            return out
+        cost = np.array([[np.linalg.norm(np.asarray(p[:2]) - np.asarray(d.pose.position[:2])) for d in detections]
+                         for p in positions])
+        for i, j in zip(*linear_sum_assignment(cost), strict=True):
+            if cost[i, j] < 0.1:
+                out[i] = detections[j]
+        return out
+
+    # --- the state-track view --------------------------------------------------------------------
+    def _history(self, observation: Observation) -> None:
+        action, result = observation.last_action, observation.result
+        if action is None or result is None:
+            return
+        name = action.primitive
+        if name == "approach":
+            self.approached = self._target_of(action.estimate) if result.success else None
+            return
+        if name == "close_gripper" and result.success and self.approached is not None:
+            self.tracker.grasp(self.approached, observation.robot.eef_position)
+        elif name == "open_gripper" or result.reason in ("object_dropped", "nothing_held"):
+            self.tracker.grasp(None, observation.robot.eef_position)
+            self.raised = False
+        if name == "lift" and result.success:
+            self.raised = self.tracker.held is not None
+        elif name == "lower":
+            self.raised = False
+        self.approached = None
+        if result.measured and result.value is not None and self.tracker.held is not None:
+            (self.weight if result.measured == "weight" else self.stiffness)[self.tracker.held] = result.value
+
+    def _target_of(self, estimate: TargetEstimate | None) -> int | None:
+        if estimate is None or not self.poses:
+            return None
+        xy = np.asarray(estimate.position[:2])
+        return int(np.argmin([np.linalg.norm(np.asarray(p.position[:2]) - xy) for p in self.poses]))
+
+    def states(self, observation: Observation) -> list[ObjectState]:
+        """This keyframe's objects as the planner and executor expect them."""
+        if not self.objects:
+            self._first(observation)
+        self._history(observation)
+        if self.gt_pose:
+            states = list(observation.granted_objects)
+            bbox = {i: o.bbox for i, o in self.granted.items()}
+            self.poses = [_pose_of_state(s, bbox.get(s.index)) for s in states]
+            return states
+        self.poses = [t.pose for t in self.tracker.update(self._detect(observation), observation.robot.eef_position)]
+        boxes = [p.aabb for p in self.poses]
+        eef = np.asarray(observation.robot.eef_position)
+        held = self.tracker.held
+        out = []
+        for i, pose in enumerate(self.poses):
+            lo, hi = boxes[i]
+            touching = [-2, -3] if i == held else []
+            if not (i == held and self.raised) and lo[2] < ON_TABLE_M:
+                touching.append(-1)
+            for j, (lo_j, hi_j) in enumerate(boxes):
+                if j != i and _overlap(boxes[i], boxes[j]) and (abs(lo[2] - hi_j[2]) < CONTACT_M or abs(lo_j[2] - hi[2]) < CONTACT_M):
+                    touching.append(j)
+            w, z = np.cos(pose.yaw / 2), np.sin(pose.yaw / 2)
+            out.append(ObjectState(index=i, position=pose.position, orientation=(float(w), 0.0, 0.0, float(z)),
+                                   aabb_min=tuple(map(float, lo)), aabb_max=tuple(map(float, hi)), in_gripper=i == held,
+                                   approached=i == self.approached, raised=i == held and self.raised,
+                                   gripper_over=bool(np.all(eef[:2] >= lo[:2]) and np.all(eef[:2] <= hi[:2])),
+                                   touching=sorted(set(touching)), weight_g=self.weight.get(i),
+                                   stiffness=self.stiffness.get(i)))
+        return out
+
+    def estimate(self, index: int) -> TargetEstimate | None:
+        """The target estimate of object ``index`` (None when it is not in the scene)."""
+        if not 0 <= index < len(self.poses):
+            return None
+        obj = next((o for o in self.objects if o.index == index), None)
+        name = obj.name if obj else ""
+        return self.poses[index].estimate(name, round_shape=obj is not None and obj.shape in ROUND_SHAPES)

@@ -1,0 +1,176 @@
+"""CLIER's perception and the vision track: the figures of docs/baselines.md (perception), in one run.
+
+Run: ``.venv/bin/python bench/clier_perception.py --data DIR --eval-data DIR2 [--episodes N] [--workers 2]``
+(DIR: a dataset with test demonstrations, for the keyframe figures; DIR2: the dataset whose test split
+the closed-loop runs use). Writes ``bench/results/clier_perception.json``.
+
+- ``perception``: on the test split's demonstration keyframes (read from the private sequences, as a
+  benchmark may): recall at IoU 0.5 and COCO mask AP of the segmentation; attribute accuracy of the
+  predicted instances matched to a ground-truth mask (IoU >= 0.5); median position error (m) and yaw
+  error (degrees, non-round objects, modulo the box's symmetry) of objects not in the gripper.
+- ``latency``: the vision agent's ``act`` per keyframe on one core (perception, tracking, executor,
+  planner), replayed over test keyframes; median and 90th percentile (ms).
+- ``closed_loop``: ``clier`` on the vision track, learned perception and ``--gt pose,attributes``, on the
+  first N test episodes of DIR2, one after the other with the same workers: success per family.
+- ``training``: training time and validation metrics from the checkpoints' cards.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import torch
+
+import shopvrb2  # noqa: F401
+from shopvrb2.baselines.clier.agent import ClierAgent
+from shopvrb2.baselines.clier.checkpoint import SHIPPED, load_module, read_card
+from shopvrb2.baselines.clier.perception import samples
+from shopvrb2.baselines.clier.perception.attributes import ATTRIBUTES
+from shopvrb2.baselines.clier.perception.metrics import mask_ap, recall_at
+from shopvrb2.baselines.clier.perception.perceive import Perception
+from shopvrb2.baselines.clier.perception.pose import ROUND_SHAPES
+from shopvrb2.evaluator.evaluate import EvaluationConfig, evaluate, write_reports
+from shopvrb2.records import EpisodeInfo, Observation, RobotState
+
+RESULTS = Path(__file__).parent / "results"
+
+
+def _iou(a: np.ndarray, b: np.ndarray) -> float:
+    return float((a & b).sum() / max(1, (a | b).sum()))
+
+
+def _yaw_error(predicted: float, truth: float, bbox) -> float:
+    if bbox[0] < bbox[1]:  # the estimate's own x runs along the long side
+        truth += np.pi / 2
+    d = (predicted - truth) % np.pi
+    return float(np.degrees(min(d, np.pi - d)))
+
+
+def perception_figures(root: Path, perception: Perception, every: int) -> dict:
+    truth, predicted, scored = [], [], []
+    right, seen = Counter(), Counter()
+    position, yaw = [], []
+    for frame in samples.frames(root, "test", every, private=True):
+        found = perception.frame(frame.camera, frame.keyframe.image.bytes, frame.keyframe.depth.bytes)
+        gts = [(i, m) for i, m in enumerate(frame.masks) if m.any()]
+        truth.append([m for _, m in gts])
+        predicted.append([d.mask for d in found])
+        scored.append([(d.mask, d.score) for d in found])
+        for i, g in gts:
+            ious = [_iou(g, d.mask) for d in found]
+            if not ious or max(ious) < 0.5:
+                continue
+            d, o, state = found[int(np.argmax(ious))], frame.objects[i], frame.keyframe.objects[i]
+            for a in ATTRIBUTES:
+                seen[a] += 1
+                right[a] += d.attributes[a] == getattr(o, a)
+            if not state.in_gripper:
+                position.append(float(np.linalg.norm(np.asarray(d.pose.position) - np.asarray(state.position))))
+                if o.shape not in ROUND_SHAPES:
+                    w, x, y, z = state.orientation
+                    yaw.append(_yaw_error(d.pose.yaw, float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))), o.bbox))
+    large = [[g for g in gts if g.sum() >= 50] for gts in truth]
+    return {"keyframes": len(truth), "objects": sum(map(len, truth)),
+            "recall50": recall_at(truth, predicted), "recall50_masks_50px_or_more": recall_at(large, predicted),
+            **mask_ap(truth, scored),
+            "attribute_accuracy": {a: right[a] / max(1, seen[a]) for a in ATTRIBUTES}, "matched_objects": seen["name"],
+            "position_error_m": {"median": statistics.median(position), "p90": float(np.percentile(position, 90)),
+                                 "n": len(position)},
+            "yaw_error_deg": {"median": statistics.median(yaw), "p90": float(np.percentile(yaw, 90)), "n": len(yaw)}}
+
+
+def latency_figures(root: Path, folder: Path, every: int) -> dict:
+    """The agent's act() per keyframe on one core, over test keyframes (each episode replayed in order)."""
+    from shopvrb2.io.dataset import load_episodes
+
+    instructions = {e.scene.scene_id: e.scene.instruction for e in load_episodes(root, "test")}
+    agent = ClierAgent(folder)
+    times, current = [], None
+    for frame in samples.frames(root, "test", every, private=True):
+        if frame.scene_id != current:
+            current = frame.scene_id
+            agent.reset(EpisodeInfo(scene_id=current, dataset="shop-vrb2", split="test", index=0, seed=0,
+                                    instruction=instructions[current], track="vision", max_primitives=60,
+                                    camera=frame.camera))
+        k = frame.keyframe
+        robot = RobotState.model_validate({f: getattr(k.robot, f) for f in RobotState.model_fields})
+        observation = Observation(step=k.step, track="vision", sim_time=k.sim_time, robot=robot,
+                                  rgb=k.image.bytes, depth=k.depth.bytes)
+        start = time.perf_counter()
+        agent.act(observation)
+        times.append((time.perf_counter() - start) * 1000)
+    return {"keyframes": len(times), "median_ms": statistics.median(times), "p90_ms": float(np.percentile(times, 90))}
+
+
+def closed_loop(root: Path, folder: Path, episodes: int, workers: int, out: Path) -> dict:
+    import os
+    import shutil
+
+    os.environ["SHOPVRB2_CLIER_CHECKPOINT"] = str(folder.resolve())
+    figures = {}
+    for label, grants in (("learned", ()), ("gt_pose_attributes", ("poses", "attributes"))):
+        config = EvaluationConfig(agent="clier", root=str(root), split="test", track="vision", episodes=episodes,
+                                  grants=grants)
+        target = out / f"{label}-{episodes}"
+        if target.exists():
+            shutil.rmtree(target)
+        run = evaluate(config, target, workers=workers)
+        summary = write_reports(run, workers, "local")
+        figures[label] = {"episodes": len(run.results), "seconds": round(run.seconds, 1),
+                          "success": summary.overall.rate, "ci95": [summary.overall.ci_low, summary.overall.ci_high],
+                          "families": {f.family: {"rate": f.rate, "n": f.n} for f in summary.families},
+                          "codes": dict(Counter(r.code for r in run.results))}
+    figures["gap_per_family"] = {f: figures["gt_pose_attributes"]["families"][f]["rate"] - v["rate"]
+                                 for f, v in figures["learned"]["families"].items()
+                                 if f in figures["gt_pose_attributes"]["families"]}
+    return figures
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", type=Path, required=True)
+    parser.add_argument("--eval-data", type=Path, required=True)
+    parser.add_argument("--checkpoint", type=Path, default=SHIPPED)
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--every", type=int, default=2, help="every N-th test keyframe")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--parts", default="perception,latency,closed_loop")
+    parser.add_argument("--out", type=Path, default=Path("/tmp/clier-perception-bench"))
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    path = RESULTS / "clier_perception.json"
+    results = json.loads(path.read_text()) if path.exists() else {}
+    parts = args.parts.split(",")
+    results["command"] = (f"python bench/clier_perception.py --data {args.data} --eval-data {args.eval_data} "
+                          f"--episodes {args.episodes} --every {args.every} --workers {args.workers} --parts {args.parts}")
+    results["training"] = {m: {k: read_card(args.checkpoint / m).get(k) for k in
+                               ("training_seconds", "val_metrics", "parameters", "command", "train_examples")}
+                           for m in ("segmentation", "attributes")}
+    if "perception" in parts or "latency" in parts:
+        seg, _ = load_module(args.checkpoint / "segmentation", "segmentation")
+        att, card = load_module(args.checkpoint / "attributes", "attributes")
+        perception = Perception(seg, att, card["labels"])
+    if "perception" in parts:
+        results["perception"] = perception_figures(args.data, perception, args.every)
+        print(json.dumps(results["perception"], indent=1))
+    if "latency" in parts:
+        results["latency_one_core"] = latency_figures(args.data, args.checkpoint, args.every)
+        print(results["latency_one_core"])
+    if "closed_loop" in parts:
+        results[f"closed_loop_{args.episodes}"] = closed_loop(args.eval_data, args.checkpoint, args.episodes,
+                                                              args.workers, args.out)
+        print(json.dumps(results[f"closed_loop_{args.episodes}"], indent=1))
+    RESULTS.mkdir(exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
+    tmp.replace(path)
+
+
+if __name__ == "__main__":
+    main()
