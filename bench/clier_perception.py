@@ -89,7 +89,7 @@ def latency_figures(root: Path, folder: Path, every: int) -> dict:
     """The agent's act() per keyframe on one core, over test keyframes (each episode replayed in order)."""
     from shopvrb2.io.dataset import load_episodes
 
-    instructions = {e.scene.scene_id: e.scene.instruction for e in load_episodes(root, "test")}
+    instructions = {s.scene_id: s.instruction for s in load_episodes(root, "test", images=False)}
     agent = ClierAgent(folder)
     times, current = [], None
     for frame in samples.frames(root, "test", every, private=True):

@@ -1,8 +1,9 @@
 """One keyframe's perception: segment, then per instance the attributes and the pose.
 
-Opaque objects take the geometric pose of :mod:`pose` (depth); an object whose mask sees through to the
-table (glass) takes its position where the ray through the attribute network's predicted bottom-centre
-pixel meets the table, and its box from the network's regressed extent.
+Opaque objects take the geometric pose of :mod:`pose` (depth); a glass object, or one whose mask sees
+through to the table, takes its position where the ray through the attribute network's predicted bottom-centre
+pixel meets the table, and its box from the network's regressed extent. Objects stand on the table: a
+detection whose centre lies outside the table top (a fixture beyond its far edge) is dropped.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from shopvrb2.baselines.clier.perception.frames import decode, network_input, wo
 from shopvrb2.baselines.clier.perception.pose import SEE_THROUGH_M, SEE_THROUGH_SHARE, Pose, estimate_pose, ray_to_table
 from shopvrb2.baselines.clier.perception.segmentation import SegmentationNet, segment
 from shopvrb2.records import Camera
+from shopvrb2.sim.primitives import TABLE_HI, TABLE_LO
 
 
 @dataclass(frozen=True)
@@ -55,12 +57,14 @@ class Perception:
             for name in ATTRIBUTES:
                 p = torch.softmax(logits[name][k], 0)
                 attrs[name], conf[name] = self.labels[name][int(p.argmax())], float(p.max())
-            see_through = np.mean(points[inst.mask][:, 2] < SEE_THROUGH_M) > SEE_THROUGH_SHARE
+            see_through = (attrs["material"] == "glass"
+                           or np.mean(points[inst.mask][:, 2] < SEE_THROUGH_M) > SEE_THROUGH_SHARE)
             pose = None if see_through else estimate_pose(points, inst.mask)
             if pose is None:
                 u, v = projected_pixel(regressed[k], c.box)
                 x, y = ray_to_table(camera, u, v)
                 box = tuple(float(max(b, 0.05)) / 10 for b in regressed[k][2:])
                 pose = Pose((x, y, 0.0), 0.0, box)
-            found.append(Detection(inst.mask, inst.score, attrs, conf, pose))
+            if np.all(np.asarray(pose.position[:2]) >= TABLE_LO) and np.all(np.asarray(pose.position[:2]) <= TABLE_HI):
+                found.append(Detection(inst.mask, inst.score, attrs, conf, pose))
         return found

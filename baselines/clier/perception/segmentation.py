@@ -5,8 +5,8 @@ The network (a four-level U-Net, about 60 k parameters) runs at half the frame s
 height above the table. Its classes are background, table, robot and object (table and robot are
 predicted so that they can be discarded); a second output marks object pixels that border another object,
 which splits touching or stacked objects. Instances are the connected components of object pixels off
-the boundaries, grown back over the boundary pixels, then brought to full resolution and trimmed to
-pixels standing above the table.
+the boundaries, grown back over the boundary pixels, then brought to full resolution and, unless most of
+the instance sees through to the table (glass), trimmed to pixels standing above the table.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ import torch
 from torch import nn
 
 from shopvrb2.baselines.clier.perception.frames import CHANNELS, SCALE
+from shopvrb2.baselines.clier.perception.pose import SEE_THROUGH_SHARE
 
 CLASSES = ("background", "table", "robot", "object")
 OBJECT = CLASSES.index("object")
@@ -109,10 +110,12 @@ def group(logits: np.ndarray, points: np.ndarray, depth: np.ndarray) -> list[Ins
         labels = np.where((labels == 0) & is_object, grown, labels)
     h, w = depth.shape
     full = cv2.resize(labels.astype(np.uint16), (w, h), interpolation=cv2.INTER_NEAREST).astype(np.int32)
-    full[(depth <= 0) | (points[..., 2] < ABOVE_TABLE_M)] = 0
+    low = (depth <= 0) | (points[..., 2] < ABOVE_TABLE_M)
     found = []
     for k in range(1, len(keep) + 1):
         mask = full == k
+        if low[mask].mean() < SEE_THROUGH_SHARE:  # an opaque object: drop the table pixels at its edges
+            mask &= ~low
         if mask.sum() >= MIN_PIXELS * SCALE * SCALE:
             found.append(Instance(mask, float(probs[OBJECT][labels == k].mean())))
     return found

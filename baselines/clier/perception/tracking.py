@@ -4,7 +4,8 @@ Detections are matched to tracks by the Hungarian algorithm on the x-y distance 
 position (a name that differs costs extra). The held object's prediction moves with the gripper, so it
 stays itself while carried; a track without a match (hidden by the arm) keeps its last pose. Attributes are
 those of the track's largest sighting. Detections that match no track after the first keyframe are left
-out: the scene's objects are fixed when the instruction is given.
+out (the scene's objects are fixed when the instruction is given), and so are the first keyframe's
+fragments of under ``MIN_NEW_PIXELS`` pixels.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from shopvrb2.baselines.clier.perception.perceive import Detection
 from shopvrb2.baselines.clier.perception.pose import Pose
 
 GATE_M = 0.10
+MIN_NEW_PIXELS = 80  # an object of the scene is seen whole at the first keyframe; smaller blobs are fragments
 NAME_COST_M = 0.05
 
 
@@ -59,7 +61,8 @@ class Tracker:
         """Take one keyframe's detections; return the tracks in index order."""
         eef = np.asarray(eef)
         if not self.tracks:
-            ordered = sorted(detections, key=lambda d: (round(d.pose.position[1], 3), d.pose.position[0]))
+            whole = [d for d in detections if d.mask.sum() >= MIN_NEW_PIXELS]
+            ordered = sorted(whole, key=lambda d: (round(d.pose.position[1], 3), d.pose.position[0]))
             self.tracks = [Track(i, d.pose, dict(d.attributes), int(d.mask.sum())) for i, d in enumerate(ordered)]
             return self.tracks
         cost = np.full((len(self.tracks), max(1, len(detections))), 1e3)
