@@ -146,8 +146,9 @@ def main() -> None:
     torch.set_num_threads(1)
     path = RESULTS / "clier_perception.json"
     results = json.loads(path.read_text()) if path.exists() else {}
+    results.pop("command", None)  # each part records the command that measured it
     parts = args.parts.split(",")
-    results["command"] = (f"python bench/clier_perception.py --data {args.data} --eval-data {args.eval_data} "
+    command = (f"python bench/clier_perception.py --data {args.data} --eval-data {args.eval_data} "
                           f"--episodes {args.episodes} --every {args.every} --workers {args.workers} --parts {args.parts}")
     results["training"] = {m: {k: read_card(args.checkpoint / m).get(k) for k in
                                ("training_seconds", "val_metrics", "parameters", "command", "train_examples")}
@@ -157,14 +158,14 @@ def main() -> None:
         att, card = load_module(args.checkpoint / "attributes", "attributes")
         perception = Perception(seg, att, card["labels"])
     if "perception" in parts:
-        results["perception"] = perception_figures(args.data, perception, args.every)
+        results["perception"] = {"command": command, **perception_figures(args.data, perception, args.every)}
         print(json.dumps(results["perception"], indent=1))
     if "latency" in parts:
-        results["latency_one_core"] = latency_figures(args.data, args.checkpoint, args.every)
+        results["latency_one_core"] = {"command": command, **latency_figures(args.data, args.checkpoint, args.every)}
         print(results["latency_one_core"])
     if "closed_loop" in parts:
-        results[f"closed_loop_{args.episodes}"] = closed_loop(args.eval_data, args.checkpoint, args.episodes,
-                                                              args.workers, args.out)
+        results[f"closed_loop_{args.episodes}"] = {"command": command, **closed_loop(
+            args.eval_data, args.checkpoint, args.episodes, args.workers, args.out)}
         print(json.dumps(results[f"closed_loop_{args.episodes}"], indent=1))
     RESULTS.mkdir(exist_ok=True)
     tmp = path.with_suffix(".tmp")

@@ -15,7 +15,14 @@ import torch
 
 from shopvrb2.baselines.clier.perception.attributes import ATTRIBUTES, AttributeNet, crop, projected_pixel
 from shopvrb2.baselines.clier.perception.frames import decode, network_input, world_points
-from shopvrb2.baselines.clier.perception.pose import SEE_THROUGH_M, SEE_THROUGH_SHARE, Pose, estimate_pose, ray_to_table
+from shopvrb2.baselines.clier.perception.pose import (
+    ROUND_SHAPES,
+    SEE_THROUGH_M,
+    SEE_THROUGH_SHARE,
+    Pose,
+    estimate_pose,
+    ray_to_table,
+)
 from shopvrb2.baselines.clier.perception.segmentation import SegmentationNet, segment
 from shopvrb2.records import Camera
 from shopvrb2.sim.primitives import TABLE_HI, TABLE_LO
@@ -59,7 +66,8 @@ class Perception:
                 attrs[name], conf[name] = self.labels[name][int(p.argmax())], float(p.max())
             see_through = (attrs["material"] == "glass"
                            or np.mean(points[inst.mask][:, 2] < SEE_THROUGH_M) > SEE_THROUGH_SHARE)
-            pose = None if see_through else estimate_pose(points, inst.mask)
+            round_shape = attrs["shape"] in ROUND_SHAPES
+            pose = None if see_through else estimate_pose(points, inst.mask, camera.position[:2] if round_shape else None)
             if pose is None:
                 u, v = projected_pixel(regressed[k], c.box)
                 x, y = ray_to_table(camera, u, v)

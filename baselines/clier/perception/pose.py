@@ -3,7 +3,9 @@
 The mask's pixels are back-projected to the world. The footprint is the minimum-area rectangle around
 their x-y positions (robust percentiles drop stray edge pixels); its centre gives the position and its
 angle the yaw, and the object's bottom is the lowest of its points (the camera looks down at an angle, so
-sides are seen down to near the support). Round objects have no meaningful yaw: it is reported as 0.
+sides are seen down to near the support; below ``ON_TABLE_M`` it is the table). A round object (a
+cylindrical or hemispherical shape by the attribute head) shows only its near half: its diameter is its
+width across the line of sight, and its centre lies half a diameter beyond its nearest point; its yaw is 0.
 
 Transparent objects return the depth of what is behind them (most of their points lie on the table):
 their position comes instead from a pixel the attribute network predicts, through :func:`ray_to_table`.
@@ -22,6 +24,7 @@ TRIM = 2.0  # percent of points dropped at each end, per axis
 ROUND_SHAPES = frozenset({"cylindrical", "hemisphere"})
 SEE_THROUGH_M = 0.004  # points lower than this are the table seen through the object
 SEE_THROUGH_SHARE = 0.4
+ON_TABLE_M = 0.015  # a lowest point below this is the table: the bottom is snapped to z = 0
 
 
 @dataclass(frozen=True)
@@ -61,19 +64,30 @@ def ray_to_table(camera: Camera, u: float, v: float) -> tuple[float, float]:
     return float(origin[0] + t * ray[0, 0]), float(origin[1] + t * ray[0, 1])
 
 
-def estimate_pose(points: np.ndarray, mask: np.ndarray) -> Pose | None:
-    """The pose of the object whose pixels are ``mask`` in the world ``points`` (H, W, 3); None if too few."""
+def estimate_pose(points: np.ndarray, mask: np.ndarray, camera_xy: tuple[float, float] | None = None) -> Pose | None:
+    """The pose of the object whose pixels are ``mask`` in the world ``points`` (H, W, 3); None if too few.
+    With the camera's x-y position, the object is taken as round (see the module docstring)."""
     xyz = points[mask]
     if len(xyz) < 8:
         return None
     lo, hi = np.percentile(xyz, TRIM, axis=0), np.percentile(xyz, 100 - TRIM, axis=0)
     inside = np.all((xyz >= lo) & (xyz <= hi), axis=1)
     xyz = xyz[inside] if inside.sum() >= 8 else xyz
+    bottom = float(np.percentile(xyz[:, 2], 1))
+    bottom = 0.0 if bottom < ON_TABLE_M else bottom
+    top = float(np.percentile(xyz[:, 2], 99))
+    height = max(top - bottom, 0.005)
+    if camera_xy is not None:  # round: only the near half is seen; the width across the view is the diameter
+        view = np.mean(xyz[:, :2], axis=0) - np.asarray(camera_xy)
+        view /= max(float(np.linalg.norm(view)), 1e-9)
+        lateral = np.array([-view[1], view[0]])
+        along, across = xyz[:, :2] @ view, xyz[:, :2] @ lateral
+        diameter = float(np.ptp(across))
+        centre = view * (along.min() + diameter / 2) + lateral * (across.min() + diameter / 2)
+        return Pose((float(centre[0]), float(centre[1]), bottom), 0.0, (diameter, diameter, height))
     (cx, cy), (a, b), angle = cv2.minAreaRect(xyz[:, :2].astype(np.float32))
     yaw = np.deg2rad(angle)
     if a < b:  # own x along the long side
         a, b, yaw = b, a, yaw + np.pi / 2
     yaw = float((yaw + np.pi / 2) % np.pi - np.pi / 2)
-    bottom = max(0.0, float(np.percentile(xyz[:, 2], 1)))
-    top = float(np.percentile(xyz[:, 2], 99))
-    return Pose((float(cx), float(cy), bottom), yaw, (float(a), float(b), max(top - bottom, 0.005)))
+    return Pose((float(cx), float(cy), bottom), yaw, (float(a), float(b), height))
