@@ -9,7 +9,9 @@ the closed-loop runs use). Writes ``bench/results/clier_perception.json``.
   predicted instances matched to a ground-truth mask (IoU >= 0.5); median position error (m) and yaw
   error (degrees, non-round objects, modulo the box's symmetry) of objects not in the gripper.
 - ``latency``: the vision agent's ``act`` per keyframe on one core (perception, tracking, executor,
-  planner), replayed over test keyframes; median and 90th percentile (ms).
+  planner), replayed over test keyframes; median and 90th percentile (ms), wall clock and the process's
+  CPU time (one torch thread: the CPU time is the single-core cost even on a loaded machine, whose 1-minute
+  load average is recorded).
 - ``closed_loop``: ``clier`` on the vision track, learned perception and ``--gt pose,attributes``, on the
   first N test episodes of DIR2, one after the other with the same workers: success per family.
 - ``training``: training time and validation metrics from the checkpoints' cards.
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import time
 from collections import Counter
@@ -91,7 +94,7 @@ def latency_figures(root: Path, folder: Path, every: int) -> dict:
 
     instructions = {s.scene_id: s.instruction for s in load_episodes(root, "test", images=False)}
     agent = ClierAgent(folder)
-    times, current = [], None
+    times, cpu_times, current = [], [], None
     for frame in samples.frames(root, "test", every, private=True):
         if frame.scene_id != current:
             current = frame.scene_id
@@ -102,14 +105,16 @@ def latency_figures(root: Path, folder: Path, every: int) -> dict:
         robot = RobotState.model_validate({f: getattr(k.robot, f) for f in RobotState.model_fields})
         observation = Observation(step=k.step, track="vision", sim_time=k.sim_time, robot=robot,
                                   rgb=k.image.bytes, depth=k.depth.bytes)
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         agent.act(observation)
         times.append((time.perf_counter() - start) * 1000)
-    return {"keyframes": len(times), "median_ms": statistics.median(times), "p90_ms": float(np.percentile(times, 90))}
+        cpu_times.append((time.process_time() - cpu) * 1000)
+    return {"keyframes": len(times), "median_ms": statistics.median(times), "p90_ms": float(np.percentile(times, 90)),
+            "cpu_median_ms": statistics.median(cpu_times), "cpu_p90_ms": float(np.percentile(cpu_times, 90)),
+            "load_average_1min": os.getloadavg()[0]}
 
 
 def closed_loop(root: Path, folder: Path, episodes: int, workers: int, out: Path) -> dict:
-    import os
     import shutil
 
     os.environ["SHOPVRB2_CLIER_CHECKPOINT"] = str(folder.resolve())

@@ -20,7 +20,7 @@ TRAIN_EXAMPLES = """
 
 Rerun the same command after an interruption: training resumes where it stopped, to the same weights.
 """
-EPOCHS = {"program": 12, "planner": 30, "segmentation": 8, "attributes": 15}
+EPOCHS = {"program": 12, "planner": 30, "segmentation": 8, "attributes": 10}
 BATCH = {"program": 128, "planner": 256, "segmentation": 8, "attributes": 64}
 
 
@@ -31,7 +31,7 @@ def clier(
     module: Annotated[str, typer.Option(help="program, planner, segmentation, attributes or all (program and planner; "
                                         "the perception modules train on their own).")] = "all",
     seed: Annotated[int, typer.Option(help="Training seed (initial weights, batch order).")] = 0,
-    epochs: Annotated[int | None, typer.Option(help="Epochs (default: 12 for the program generator, 30 for the planner).")] = None,
+    epochs: Annotated[int | None, typer.Option(help="Epochs (default: 12 program, 30 planner, 8 segmentation, 10 attributes).")] = None,
     threads: Annotated[int, typer.Option(help="torch CPU threads.")] = 1,
 ) -> None:
     """Train CLIER's learned modules on the train split, keep the best epoch on val, write checkpoints."""

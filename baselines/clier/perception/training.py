@@ -12,7 +12,13 @@ import torch
 from torch.nn import functional as F
 
 from shopvrb2.baselines.clier.perception import samples
-from shopvrb2.baselines.clier.perception.attributes import ATTRIBUTES, AttributeNet, crop, label_space, regression_target
+from shopvrb2.baselines.clier.perception.attributes import (
+    ATTRIBUTES,
+    AttributeNet,
+    crop,
+    label_space,
+    regression_target,
+)
 from shopvrb2.baselines.clier.perception.frames import network_input
 from shopvrb2.baselines.clier.perception.metrics import mask_ap, recall_at
 from shopvrb2.baselines.clier.perception.segmentation import CLASSES, SegmentationNet, group, targets
