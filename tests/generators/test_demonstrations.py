@@ -105,9 +105,10 @@ def test_keyframe_camera_encodes_rgb_as_jpeg_or_lossless_png(generator, sim):
     frames = {}
     for rgb_format in ("png", "jpeg"):
         camera = KeyframeCamera(sim, 160, 120, rgb_format=rgb_format)
-        image, depth, masks = camera.observe("s", 3)
+        image, depth, masks, table, robot = camera.observe("s", 3)
         frames[rgb_format] = cv2.imdecode(np.frombuffer(image.bytes, np.uint8), cv2.IMREAD_COLOR)
         assert depth.bytes[:4] == b"\x89PNG" and depth.path == "s_003_depth.png" and len(masks) == sim.count
+        assert table.size == robot.size == masks[0].size  # format 2.1: table and robot masks too
         camera.close()
     assert image.path == "s_003.jpg" and frames["png"].shape == frames["jpeg"].shape == (120, 160, 3)
     assert cv2.PSNR(frames["png"], frames["jpeg"]) > 30  # the same render, lossy but close
