@@ -4,7 +4,7 @@
 Every row is one seeded run of ``clier`` on a dataset's reproducible test split through the ordinary
 evaluator, so each row's folder is a leaderboard submission that ``shopvrb2 verify`` accepts (the
 ablations are unranked, as their grants make them). The rows are data (:data:`ROWS`); a row whose agent
-cannot run its track (today: the vision track, which needs part 2's perception) fails with one line in
+cannot run its track or its ablation (a checkpoint without perception, say) fails with one line in
 the output and on the console, and the command exits 1, rather than being skipped. The paper's numbers
 (``/shared/seed``: Table II and Table III; YCB-VRB sim, mean of 3 runs) stand next to ours.
 """
@@ -95,8 +95,7 @@ def cannot_run(row: Row, data: dict[str, Path]) -> str:
     if row.dataset not in data:
         return f"no {row.dataset} dataset given (--{row.dataset} DIR)"
     if row.track not in agent_tracks():
-        return (f"the clier agent of this checkout runs only the {', '.join(agent_tracks())} track; the {row.track} "
-                "track needs CLIER's perception (issue 17, part 2)")
+        return f"the clier agent of this checkout runs only the {', '.join(agent_tracks())} track"
     from shopvrb2.baselines.clier.agent import GT_PARTS
 
     unknown = [g for g in row.gt if g not in GT_PARTS]
