@@ -24,6 +24,7 @@ from shopvrb2.evaluator.sandbox import sandbox_unavailable
 from shopvrb2.evaluator.signing import keygen, load_public_key
 from shopvrb2.evaluator.verify import verify
 from shopvrb2.io.dataset import load_episodes, load_ground_truth
+from shopvrb2.io.layout import FORMAT_VERSION
 from shopvrb2.io.manifest import read_manifest
 from shopvrb2.records import EpisodeInfo, RobotState
 from shopvrb2.sim.sensors import ScaleNoise, WristScale
@@ -261,7 +262,7 @@ def test_an_older_dataset_format_is_refused_with_the_fix(small_dataset, tmp_path
     shutil.copytree(small_dataset, old)
     manifest = json.loads((old / "manifest.json").read_text())
     (old / "manifest.json").write_text(json.dumps({**manifest, "format_version": "1.0"}))
-    with pytest.raises(DatasetFileError, match="dataset format 1.0, this shopvrb2 reads format 2.0; regenerate"):
+    with pytest.raises(DatasetFileError, match=f"dataset format 1.0, this shopvrb2 reads format {FORMAT_VERSION}; regenerate"):
         read_manifest(old)
 
 
