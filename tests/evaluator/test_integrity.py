@@ -261,7 +261,7 @@ def test_an_older_dataset_format_is_refused_with_the_fix(small_dataset, tmp_path
     shutil.copytree(small_dataset, old)
     manifest = json.loads((old / "manifest.json").read_text())
     (old / "manifest.json").write_text(json.dumps({**manifest, "format_version": "1.0"}))
-    with pytest.raises(DatasetFileError, match="dataset format 1.0, this shopvrb2 reads format 2.0; regenerate"):
+    with pytest.raises(DatasetFileError, match=r"dataset format 1.0, this shopvrb2 reads format 2.1 \(.*\); regenerate"):
         read_manifest(old)
 
 
