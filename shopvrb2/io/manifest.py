@@ -83,7 +83,7 @@ def read_manifest(root: Path) -> Manifest:
         version = str(payload.get("format_version", "?")) if isinstance(payload, dict) else "?"
         if not format_readable(version):
             raise DatasetFileError(f"{root}: dataset format {version}, this shopvrb2 reads format {FORMAT_VERSION} "
-                                   "(2.1 added keyframe table/robot masks); "
+                                   "(2.1 added keyframe table/robot masks and level splits); "
                                    "regenerate it with 'shopvrb2 generate' (same seed and settings) or install the "
                                    "shopvrb2 that wrote it")
         return Manifest.model_validate(payload)
