@@ -244,15 +244,19 @@ def _bad_target(sim: Simulation, action: AgentAction) -> str:
     return f"{action} cannot be done with this target"
 
 
-def _finish(scene: Scene, action: AgentAction, sim: Simulation) -> tuple[ExitCode, str]:
-    """The code of a terminal action (answer, done, give up) on the ground-truth state."""
+def _finish(scene: Scene, action: AgentAction, sim: Simulation, track: str) -> tuple[ExitCode, str]:
+    """The code of a terminal action (answer, done, give up) on the ground-truth state. On the vision track
+    an agent is never told the objects' indices, so several values are compared in ascending order."""
     query = not scene.goal
     if action.kind == "give_up":
         return GIVE_UP_CODES[action.reason], "the agent gave up"
     if action.kind == "answer":
         if not query:
             return ExitCode.TASK_FAILURE, "answered an action task"
-        ok = answer_correct(action.values, scene.answer, answer_quantity(scene.program))
+        values, truth = list(action.values), list(scene.answer)
+        if track == "vision":
+            values, truth = sorted(values), sorted(truth)
+        ok = answer_correct(values, truth, answer_quantity(scene.program))
         return (ExitCode.CORRECT_ANSWER if ok else ExitCode.INCORRECT_ANSWER), "answered"  # no truth in results
     if query:
         return ExitCode.INCORRECT_ANSWER, "said done on a query without answering"
@@ -300,7 +304,7 @@ def _loop(sim, scene, agent, track, agent_seed, budgets, disturbance, frames, gr
             tally.log.append(ActionLogEntry(scene_id=scene.scene_id, step=step, action=action, digest=""))
             if action.kind != "primitive":
                 tally.answer = list(action.values)
-                code = _finish(scene, action, sim)
+                code = _finish(scene, action, sim, track)
                 tally.log[-1] = tally.log[-1].model_copy(update={"digest": tally.digest.hexdigest()})
                 return code
             if tally.primitives >= budgets.max_primitives:

@@ -1,5 +1,5 @@
 """``shopvrb2 tables``: on a tiny subset it writes the Markdown (ours next to the paper's) and partial
-submissions that ``verify`` accepts; a row whose agent cannot run its track fails in one named line."""
+submissions that ``verify`` accepts; a row that cannot run (here: no YCB-VRB dataset given) fails in one named line."""
 
 from __future__ import annotations
 
@@ -16,16 +16,16 @@ CLI = [sys.executable, "-m", "shopvrb2.cli"]
 
 def test_tables_on_a_tiny_subset_write_markdown_and_verifiable_submissions(small_dataset, tmp_path):
     out = tmp_path / "tables"
-    proc = subprocess.run([*CLI, "tables", "--shop-vrb2", str(small_dataset), "--rows", "shop-state,shop-full",
+    proc = subprocess.run([*CLI, "tables", "--shop-vrb2", str(small_dataset), "--rows", "shop-state,ycb-full",
                            "--episodes", "1", "--workers", "0", "--out", str(out)], capture_output=True, text=True)
-    assert proc.returncode == 1, proc.stderr  # shop-full cannot run here: named, not skipped
-    failed = [line for line in proc.stderr.splitlines() if "shop-full" in line]
-    assert len(failed) == 1 and "vision track" in failed[0], proc.stderr
+    assert proc.returncode == 1, proc.stderr  # ycb-full cannot run here: named, not skipped
+    failed = [line for line in proc.stderr.splitlines() if "ycb-full" in line]
+    assert len(failed) == 1 and "no ycb-vrb dataset given" in failed[0], proc.stderr
     markdown = (out / "tables.md").read_text()
-    assert "| **overall** | not run | 43.9 |" in markdown  # Table II beside the paper's SHOP-VRB2 sim figure
-    assert "`shop-state`" in markdown and "(n=1)" in markdown and "- `shop-full`: " in markdown
+    assert "| **overall** | not run | 76.7 |" in markdown  # Table II beside the paper's YCB-VRB sim figure
+    assert "`shop-state`" in markdown and "(n=1)" in markdown and "- `ycb-full`: " in markdown
     rows = {r["row"]["id"]: r for r in json.loads((out / "tables.json").read_text())}
-    assert rows["shop-state"]["summary"]["overall"]["n"] == 1 and rows["shop-full"]["summary"] is None
+    assert rows["shop-state"]["summary"]["overall"]["n"] == 1 and rows["ycb-full"]["summary"] is None
     metadata = json.loads((out / "shop-state" / "metadata.json").read_text())
     assert metadata["partial"] and metadata["grants"] == []
     verify = subprocess.run([*CLI, "verify", str(out / "shop-state"), "--data", str(small_dataset), "--workers", "0"],

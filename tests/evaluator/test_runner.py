@@ -128,3 +128,15 @@ def test_the_documented_example_agent_answers_a_weight_query(run, sim, episodes)
     example = Path(__file__).resolve().parents[2] / "examples" / "my_agent.py"
     result, _ = run(sim, episodes["measure_weight_single"], InProcessAgent(load_agent_factory(str(example))()))
     assert result.code == ExitCode.CORRECT_ANSWER.value, (episodes["measure_weight_single"].instruction, result.detail)
+
+
+def test_several_values_are_compared_in_index_order_on_the_state_track_and_sorted_on_the_vision_track(small_scenes):
+    from shopvrb2.evaluator.protocol import answer
+    from shopvrb2.evaluator.runner import _finish
+
+    query = next(s for s in small_scenes if not s.goal and s.answer)
+    scene = query.model_copy(update={"answer": [120.0, 480.0]})
+    swapped = answer(480.0, 120.0)
+    assert _finish(scene, swapped, None, "state")[0] is ExitCode.INCORRECT_ANSWER
+    assert _finish(scene, swapped, None, "vision")[0] is ExitCode.CORRECT_ANSWER
+    assert _finish(scene, answer(480.0, 480.0), None, "vision")[0] is ExitCode.INCORRECT_ANSWER
