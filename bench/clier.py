@@ -101,19 +101,24 @@ def closed_loop(root: Path, folder: Path, episodes: int, workers: int, out: Path
     figures = {}
     for agent in ("clier", "oracle"):
         config = EvaluationConfig(agent=agent, root=str(root), split="test", episodes=episodes)
-        target = out / f"{agent}-{episodes}"
-        if target.exists():
-            import shutil
-
-            shutil.rmtree(target)
-        run = evaluate(config, target, workers=workers)
-        summary = write_reports(run, workers, "local")
-        figures[agent] = {"episodes": len(run.results), "seconds": round(run.seconds, 1),
-                          "success": summary.overall.rate,
-                          "families": {f.family: f.rate for f in summary.families},
-                          "codes": dict(Counter(r.code for r in run.results))}
+        figures[agent] = closed_loop_figures(config, out / f"{agent}-{episodes}", workers)
     figures["time_ratio_clier_to_oracle"] = figures["clier"]["seconds"] / figures["oracle"]["seconds"]
     return figures
+
+
+def closed_loop_figures(config: EvaluationConfig, target: Path, workers: int) -> dict:
+    """Evaluate ``config`` into a fresh ``target`` and return its figures: episodes, seconds, success with its
+    95 % interval, per family (rate and n) and the exit codes."""
+    import shutil
+
+    if target.exists():
+        shutil.rmtree(target)
+    run = evaluate(config, target, workers=workers)
+    summary = write_reports(run, workers, "local")
+    return {"episodes": len(run.results), "seconds": round(run.seconds, 1), "success": summary.overall.rate,
+            "ci95": [summary.overall.ci_low, summary.overall.ci_high],
+            "families": {f.family: {"rate": f.rate, "n": f.n} for f in summary.families},
+            "codes": dict(Counter(r.code for r in run.results))}
 
 
 def main() -> None:

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from clier import closed_loop_figures  # bench/clier.py, beside this script
 
 import shopvrb2  # noqa: F401
 from shopvrb2.baselines.clier.agent import ClierAgent
@@ -38,7 +39,7 @@ from shopvrb2.baselines.clier.perception.attributes import ATTRIBUTES
 from shopvrb2.baselines.clier.perception.metrics import mask_ap, recall_at
 from shopvrb2.baselines.clier.perception.perceive import Perception
 from shopvrb2.baselines.clier.perception.pose import ROUND_SHAPES
-from shopvrb2.evaluator.evaluate import EvaluationConfig, evaluate, write_reports
+from shopvrb2.evaluator.evaluate import EvaluationConfig
 from shopvrb2.records import EpisodeInfo, Observation, RobotState
 
 RESULTS = Path(__file__).parent / "results"
@@ -115,22 +116,12 @@ def latency_figures(root: Path, folder: Path, every: int) -> dict:
 
 
 def closed_loop(root: Path, folder: Path, episodes: int, workers: int, out: Path) -> dict:
-    import shutil
-
     os.environ["SHOPVRB2_CLIER_CHECKPOINT"] = str(folder.resolve())
     figures = {}
     for label, grants in (("learned", ()), ("gt_pose_attributes", ("poses", "attributes"))):
         config = EvaluationConfig(agent="clier", root=str(root), split="test", track="vision", episodes=episodes,
                                   grants=grants)
-        target = out / f"{label}-{episodes}"
-        if target.exists():
-            shutil.rmtree(target)
-        run = evaluate(config, target, workers=workers)
-        summary = write_reports(run, workers, "local")
-        figures[label] = {"episodes": len(run.results), "seconds": round(run.seconds, 1),
-                          "success": summary.overall.rate, "ci95": [summary.overall.ci_low, summary.overall.ci_high],
-                          "families": {f.family: {"rate": f.rate, "n": f.n} for f in summary.families},
-                          "codes": dict(Counter(r.code for r in run.results))}
+        figures[label] = closed_loop_figures(config, out / f"{label}-{episodes}", workers)
     figures["gap_per_family"] = {f: figures["gt_pose_attributes"]["families"][f]["rate"] - v["rate"]
                                  for f, v in figures["learned"]["families"].items()
                                  if f in figures["gt_pose_attributes"]["families"]}
