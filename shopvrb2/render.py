@@ -34,6 +34,9 @@ def _gl_context_class():
 
 
 def _free(context: mujoco.MjrContext, gl: mujoco.GLContext) -> None:
+    # GL object names are per context: freeing in whichever context is current would delete another
+    # renderer's framebuffer and textures (its next segmentation pass then reads nothing)
+    gl.make_current()
     context.free()
     gl.free()
 

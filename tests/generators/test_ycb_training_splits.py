@@ -22,11 +22,9 @@ def _rows(root, split):
 
 
 def test_training_scenes_follow_the_fixed_test_split(tmp_path):
-    # one worker process each, as the CLI runs it: in the suite's own process, after the level tests, this
-    # generation has failed to place YCB-VRB scene 0 (a state-dependence of the cached generators, not isolated)
-    generate(GenerateConfig(scenes=2, split_ratios=(0.0, 0.0, 1.0), **SMALL), tmp_path / "test", workers=1)
+    generate(GenerateConfig(scenes=2, split_ratios=(0.0, 0.0, 1.0), **SMALL), tmp_path / "test", workers=0)
     generate(GenerateConfig(scenes=5, split_ratios=(2.0, 1.0, 2.0), test_first=True, **SMALL), tmp_path / "both",
-             workers=1)
+             workers=0)
     assert _rows(tmp_path / "both", "test") == _rows(tmp_path / "test", "test")  # scenes and private truth
     manifest = read_manifest(tmp_path / "both")
     first = {s.split: s.first_index for s in manifest.shards}
