@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from shopvrb2.catalog.shapes import GraspGeometry
+from shopvrb2.catalog.shapes import WALL_SEGMENTS, GraspGeometry
 
 PAD_HALF_THICKNESS = 0.004  # the Panda finger pad along the closing axis
 PAD_HALF_WIDTH = 0.008  # ... and across it
@@ -56,7 +56,8 @@ def _candidates(grasp: GraspGeometry, position: np.ndarray, yaw: float, full_ope
             yield position[:2].copy(), yaw + a, full_opening
         return
     opening = grasp.width + 2 * (RIM_PAD_GAP + PAD_HALF_THICKNESS)
-    azimuths = grasp.closing_yaws or tuple(2 * math.pi * k / CANDIDATES for k in range(CANDIDATES))
+    # a revolved wall is cut into WALL_SEGMENTS convex segments: each pad meets the middle of one, never a seam
+    azimuths = grasp.closing_yaws or tuple(2 * math.pi * k / WALL_SEGMENTS for k in range(WALL_SEGMENTS))
     for a in azimuths:
         if grasp.handle_yaw is not None and abs(math.remainder(a - grasp.handle_yaw, 2 * math.pi)) < grasp.handle_clearance:
             continue

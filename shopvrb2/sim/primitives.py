@@ -418,7 +418,7 @@ def squeeze(sim: Simulation, action: Action) -> PrimitiveResult:
     robot, settings = sim.robot, sim.squeeze_settings
     openings, steps = [], 0
     for force in (settings.low_force, settings.high_force):
-        robot.set_grip_force(force)
+        robot.set_grip_force(force, exact=True)
         steps += robot.actuate_gripper(True, min_steps=4)
         robot.hold(2)
         steps += 2

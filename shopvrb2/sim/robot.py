@@ -196,8 +196,13 @@ class Robot:
 
     # -- commands ---------------------------------------------------------------------------------
 
-    def set_grip_force(self, force: float) -> None:
+    def set_grip_force(self, force: float, *, exact: bool = False) -> None:
+        """Limit the finger servos to ``force`` (N per finger). ``exact``: force control, as the Panda's
+        grasp action does: the closing fingers push with exactly ``force`` wherever they stop (the servo's
+        target lies beyond closed), not with the servo's position error (a few newtons on a rim)."""
         self.model.actuator_forcerange[self.finger_actuators] = (-force, force)
+        beyond = 2.0 * force if exact else 0.0  # N of bias: saturates the servo at any opening
+        self.model.actuator_biasprm[self.finger_actuators, 0] = (-beyond, beyond)
 
     def command_gripper(self, close: bool, opening: float | None = None) -> None:
         """Close fully, or open fully / to ``opening`` (m between the fingers)."""

@@ -34,10 +34,12 @@ class ScaleNoise:
 
 @dataclass(frozen=True)
 class SqueezeSettings:
-    """The two grip-force levels of a squeeze (N per finger) and the finger encoder noise (m)."""
+    """The two grip-force levels of a squeeze (N per finger, force-controlled) and the finger encoder noise
+    (m). Low levels keep a rim's pinch within its wall: at 10 and 30 N a thin wall lifted and slid between
+    the pads and a finger reached its closed stop (docs/performance.md "Sensors")."""
 
-    low_force: float = 10.0
-    high_force: float = 30.0
+    low_force: float = 2.0
+    high_force: float = 6.0
     encoder_std_m: float = 2e-6
 
 
@@ -87,8 +89,9 @@ class WristScale:
 
 
 def stiffness_from_squeeze(low_force: float, high_force: float, opening_low: float, opening_high: float) -> float:
-    """Contact stiffness (N/m) from the finger openings at two grip forces: two contacts in series, so the
-    opening shrinks by 2·ΔF/k."""
+    """Contact stiffness (N/m) from the finger openings at two grip forces: two contacts in series (one
+    per pad), so the opening shrinks by 2·ΔF/k. Nothing of the object enters; the fingers' own compliance
+    is nil (a rigid reference reads the capped spring within 1 %, tests/sim/test_squeeze.py)."""
     closure = opening_low - opening_high
     if closure <= 0:
         return float("inf")

@@ -65,6 +65,7 @@ class Slot:
     base_com: np.ndarray | None = None  # compiled centre of mass (body frame)
     base_iquat: np.ndarray | None = None  # compiled inertia frame (wxyz)
     round_body: bool = False  # a cylinder: a container's fill is a cylinder too
+    base_invweight: np.ndarray | None = None  # compiled body_invweight0 (translational, rotational) at base_mass
 
 
 @dataclass
@@ -107,6 +108,10 @@ def _look_at_quat(position, target) -> tuple[float, float, float, float]:
     return tuple(float(q) for q in quat)
 
 
+FINGER_BIT = 2  # contact bit of the finger meshes: the table has it, objects do not
+PAD_CROWN = 0.012  # m: radius of the finger pads' faces along the finger
+
+
 def _robosuite_spec() -> mujoco.MjSpec:
     from robosuite.models.arenas import TableArena
     from robosuite.models.grippers import PandaGripper
@@ -125,7 +130,30 @@ def _robosuite_spec() -> mujoco.MjSpec:
     root = spec.worldbody
     for element in [*root.bodies, *root.geoms, *root.lights, *root.cameras, *root.sites]:
         element.pos = [element.pos[0], element.pos[1], element.pos[2] - TABLE_HEIGHT]
+    _fingertip_contacts(spec)
     return spec
+
+
+def _fingertip_contacts(spec: mujoco.MjSpec) -> None:
+    """The fingers touch objects only through their pads, each pad a convex mesh: one contact per pad and
+    object geom (a box pad met a box wall in up to 4, and the finger's own mesh touched beside the pad),
+    so a squeeze closes against exactly the object's contact spring (docs/robot.md). The pad's faces are
+    crowned along the finger (radius ``PAD_CROWN``), so on a sloping wall both pads touch near their
+    middle, not at opposite edges (a couple that tilted the vessel). The finger meshes still collide with
+    the table (bit 2 of its contype)."""
+    for geom in spec.geoms:
+        if geom.name.endswith("_pad_collision"):
+            hx, hy, hz = geom.size
+            vertices = []
+            for z in np.linspace(-hz, hz, 9):
+                y = hy - (PAD_CROWN - math.sqrt(PAD_CROWN**2 - z * z))
+                vertices += [(sx * hx, sy * y, z) for sx in (-1, 1) for sy in (-1, 1)]
+            spec.add_mesh(name=f"{geom.name}_mesh", uservert=[c for v in vertices for c in v])
+            geom.type, geom.meshname = mujoco.mjtGeom.mjGEOM_MESH, f"{geom.name}_mesh"
+        elif geom.name.startswith("gripper0_finger") and geom.name.endswith("_collision"):
+            geom.conaffinity = FINGER_BIT
+        elif geom.name == "table_collision":
+            geom.contype = geom.contype | FINGER_BIT
 
 
 def _simplify_robot_visuals(spec: mujoco.MjSpec, keep: float) -> None:
@@ -307,7 +335,7 @@ def _index_world(object_set, model, names, camera_pose) -> World:
         slots.append(Slot(spec_obj.key, size, body, int(model.jnt_qposadr[joint]), int(model.jnt_dofadr[joint]),
                           visual, tinted, collision, float(model.body_mass[body]), model.body_inertia[body].copy(),
                           vertices, shape.bbox, shape.grasp, model.body_ipos[body].copy(), model.body_iquat[body].copy(),
-                          spec_obj.geometry["fn"] == "cylinder"))
+                          spec_obj.geometry["fn"] == "cylinder", model.body_invweight0[body].copy()))
         by_variant.setdefault((spec_obj.key, size), []).append(i)
         geom_instance[geoms] = i
     robot_bodies = [b for b in range(model.nbody) if model.body(b).name.startswith(("robot0_", "gripper0_"))]

@@ -20,7 +20,9 @@ from shopvrb2.world.assembly import HIDDEN_GROUP, VISUAL_GROUP, World, yaw_quat
 CONTACT_SOLIMP = (0.95, 0.95, 0.001, 0.5, 2.0)  # constant impedance: a linear contact spring
 CONTACT_DAMPING_RATIO = 1.0
 MAX_CONTACT_K = 2.5e4  # 1/s²: the stiffest contact spring, K·dt² ≈ 0.28 at the 3.3 ms step (a 57 g glass at 4e4 chattered in a bowl)
-FINGER_EFFECTIVE_MASS = 1.1  # kg along the closing axis: the finger body (0.1) plus its joint armature (1.0)
+#: MuJoCo's translational inverse weight (``body_invweight0``, 1/kg) of a finger pad's body, which its
+#: contacts' regularisation uses (0.331–0.332 at the Panda's qpos0; tests/sim check it against the model)
+FINGER_INVERSE_WEIGHT = 0.332
 
 
 @dataclass(frozen=True)
@@ -64,6 +66,8 @@ def stage(world: World, data: mujoco.MjData, objects: list[StagedObject]) -> Non
         model.geom_solref[slot.collision_geoms] = contact_solref(obj.stiffness or MATERIALS[obj.material].stiffness, obj.mass)
         model.geom_solimp[slot.collision_geoms] = CONTACT_SOLIMP
         model.body_mass[slot.body] = obj.mass
+        # the inverse weights mj_setConst would give at this mass (MuJoCo regularises contacts with them)
+        model.body_invweight0[slot.body] = slot.base_invweight * (slot.base_mass / obj.mass)
         model.body_subtreemass[slot.body] = obj.mass
         com, inertia, iquat = _mass_distribution(world, slot, obj)
         model.body_ipos[slot.body], model.body_inertia[slot.body], model.body_iquat[slot.body] = com, inertia, iquat
@@ -109,25 +113,24 @@ def stage_scene(world: World, data: mujoco.MjData, scene: Scene) -> list[int]:
 
 def contact_solref(stiffness: float, mass: float) -> tuple[float, float]:
     """MuJoCo ``solref`` in direct form (−k, −b) under which a finger pressing the object meets a contact
-    spring of ``stiffness`` N/m (and a critically damped one).
+    spring of ``applied_stiffness(stiffness, mass)`` N/m (critically damped).
 
-    MuJoCo's soft constraints are mass-normalised: at rest a contact pushes back with
-    f = k·d²/((1−d)·A)·depth, where d is the impedance (constant, ``CONTACT_SOLIMP``) and A the inverse
-    effective mass of the contact, here ≈ 1/finger + 1/object. Solving for k gives a stiffness in N/m that
-    the squeeze primitive can measure (bench/sensors.py shows the estimate against the truth).
+    MuJoCo's soft constraints are regularised by an approximation of the contact's inverse mass,
+    Â = ``body_invweight0`` of the two bodies (the pad's ``FINGER_INVERSE_WEIGHT`` plus 1/mass, as
+    :func:`stage` sets it): R = (1−d)/d·Â with the impedance d (constant, ``CONTACT_SOLIMP``), and the
+    reference acceleration is −(k/d²)·d·depth. At rest a contact row's force is aref/R, so the contact
+    pushes back with k/((1−d)·Â) per metre of penetration, whatever the configuration: k = K·(1−d)·Â.
     """
     d = CONTACT_SOLIMP[0]
-    inverse_mass = 1.0 / FINGER_EFFECTIVE_MASS + 1.0 / mass
-    k = min(stiffness * (1.0 - d) / d**2 * inverse_mass, MAX_CONTACT_K)
+    k = applied_stiffness(stiffness, mass) * (1.0 - d) * (FINGER_INVERSE_WEIGHT + 1.0 / mass)
     return -k, -2.0 * math.sqrt(k) * CONTACT_DAMPING_RATIO
 
 
 def applied_stiffness(stiffness: float, mass: float) -> float:
-    """The finger-contact stiffness (N/m) the simulator applies for ``stiffness`` on a ``mass`` kg object:
-    the same, unless :func:`contact_solref` caps its spring (light objects)."""
+    """The finger-contact spring (N/m) the simulator applies for ``stiffness`` on a ``mass`` kg object:
+    the same, unless the spring would exceed ``MAX_CONTACT_K`` (light, stiff objects), where it is capped."""
     d = CONTACT_SOLIMP[0]
-    inverse_mass = 1.0 / FINGER_EFFECTIVE_MASS + 1.0 / mass
-    return min(stiffness, MAX_CONTACT_K * d**2 / ((1.0 - d) * inverse_mass))
+    return min(stiffness, MAX_CONTACT_K / ((1.0 - d) * (FINGER_INVERSE_WEIGHT + 1.0 / mass)))
 
 
 def hold_robot(world: World, data: mujoco.MjData) -> None:

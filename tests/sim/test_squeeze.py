@@ -1,0 +1,67 @@
+"""The calibrated squeeze: it reads the contact spring MuJoCo applies (not a number in a record), on side
+and rim grasps of light and heavy objects, and the spring's formula is the simulator's own."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from shopvrb2.records import Action
+from shopvrb2.sim.checks import STIFFNESS_TOLERANCE
+from shopvrb2.sim.layouts import hand_built_scene
+from shopvrb2.sim.primitives import execute
+from shopvrb2.sim.simulation import Simulation
+from shopvrb2.world.assembly import build_world
+from shopvrb2.world.staging import FINGER_INVERSE_WEIGHT, applied_stiffness
+
+
+@pytest.fixture(scope="module")
+def sim():
+    return Simulation(build_world("shop-vrb2"))
+
+
+def squeeze(sim, model, material, grams, stiffness):
+    sim.reset(hand_built_scene([dict(model=model, material=material, weight_g=grams, xy=(0.5, 0.1),
+                                     stiffness=stiffness)]), seed=4)
+    for primitive in ("move", "approach"):
+        assert execute(sim, Action(primitive=primitive, target=0)).success
+    result = execute(sim, Action(primitive="squeeze", target=0))
+    assert result.success, result.reason
+    return result.value, sim
+
+
+@pytest.mark.parametrize(("model", "material", "grams", "stiffness", "kind"), [
+    ("soda_can", "rubber", 40.0, 1500.0, "side"), ("thermos2", "metal", 400.0, 40000.0, "side"),
+    ("mug3", "ceramic", 240.0, 25000.0, "rim"), ("wine_glass2", "glass", 60.0, 34000.0, "rim")])
+def test_squeeze_reads_the_applied_spring(sim, model, material, grams, stiffness, kind):
+    value, sim = squeeze(sim, model, material, grams, stiffness)
+    truth = applied_stiffness(stiffness, grams / 1000.0)
+    assert sim.grasps[0].kind == kind
+    assert abs(value - truth) <= STIFFNESS_TOLERANCE * truth, (value, truth)
+
+
+def test_a_rigid_reference_reads_the_capped_spring(sim):
+    """A light can asked for 1e6 N/m gets the capped spring; the squeeze reads that, so the fingers add
+    no compliance of their own that an estimate would have to calibrate away."""
+    value, _ = squeeze(sim, "soda_can", "metal", 20.0, 1.0e6)
+    truth = applied_stiffness(1.0e6, 0.02)
+    assert truth < 1.0e6 and abs(value - truth) <= 0.03 * truth, (value, truth)
+
+
+def test_contact_spring_is_what_mujoco_applies(sim):
+    """At rest a finger contact's normal force over its penetration is the recorded stiffness: MuJoCo's
+    regulariser uses the pad's and the object's body_invweight0 (set for the staged mass)."""
+    value, sim = squeeze(sim, "soda_can", "plastic", 150.0, 6000.0)
+    m, d = sim.model, sim.data
+    pads = {int(g) for f in sim.robot.finger_geoms for g in f if m.geom(g).name.endswith("_pad_collision")}
+    assert all(abs(m.body_invweight0[m.geom_bodyid[g], 0] - FINGER_INVERSE_WEIGHT) < 0.002 for g in pads)
+    body = sim.world.slots[sim.slots[0]].body
+    assert m.body_invweight0[body, 0] == pytest.approx(1.0 / 0.15)
+    springs = []
+    for i in range(d.ncon):
+        c = d.contact[i]
+        if {c.geom1, c.geom2} & pads:
+            force = np.zeros(6)
+            mujoco.mj_contactForce(m, d, i, force)
+            springs.append(force[0] / -c.dist)
+    assert len(springs) == 2, "one contact per pad"
+    assert np.allclose(springs, 6000.0, rtol=0.05), springs
