@@ -7,8 +7,11 @@ outside the agent's sandbox, which hides the dataset), and handed to the agent p
 ``SHOPVRB2_PRIOR_MODEL``: for every appearance key seen in
 training (name, shape, size, material and box dimensions, which tell the model apart) the value that a guess within the
 answer tolerance hits most often among that key's training objects, and for unseen keys a gradient-boosted
-regressor (scikit-learn ``HistGradientBoostingRegressor`` on the same features, log scale). A choice
-(lightest, heaviest, softest, hardest, an order) is made on the predictions; a query is answered with them.
+regressor (scikit-learn ``HistGradientBoostingRegressor`` on the same features, log scale). A query is
+answered with these guesses. A choice (lightest, heaviest, softest, hardest, an order) takes the outcome
+most probable under the training objects of each key: the program runs on ``CHOICE_SAMPLES`` joint draws
+of the objects' hidden properties (each object's from its key's training objects) and the agent acts on
+a draw that gives the most frequent outcome, which is the best a predictor of appearance can do.
 
 Grants: ``program`` (the program's structure; the agent strips its ground-truth outputs), ``attributes``
 (each object's attributes and box, as a perfect perception would give them) and ``planner`` (the oracle's
@@ -37,6 +40,7 @@ from shopvrb2.sim.checks import answer_tolerance
 FEATURES = ("name", "shape", "size", "material", "colour")
 MODEL_ENV = "SHOPVRB2_PRIOR_MODEL"
 MIN_KEY_SAMPLES = 3  # a key seen fewer times in training falls back to the regressor
+CHOICE_SAMPLES = 256
 
 
 @dataclass(frozen=True)
@@ -75,6 +79,7 @@ class PriorModel:
     best: dict[tuple, tuple[float, float]]
     regressors: dict[str, object]
     categories: dict[str, list[str]]
+    seen: dict[tuple, np.ndarray] | None = None  # per key: the (weight, stiffness) of its training objects, shape (n, 2)
 
     def _row(self, o) -> list[float]:
         cats = [float(self.categories[f].index(getattr(o, f))) if getattr(o, f) in self.categories[f] else np.nan
@@ -86,6 +91,14 @@ class PriorModel:
             return self.best[_key(o)]
         x = np.array([self._row(o)])
         return tuple(float(np.exp(self.regressors[p].predict(x)[0])) for p in ("weight_g", "stiffness"))
+
+    def draws(self, o, rng: np.random.Generator, n: int) -> np.ndarray:
+        """``n`` draws (n, 2) of an object's (weight, stiffness): its key's training objects, resampled
+        (the point prediction where the key is too rare)."""
+        seen = (self.seen or {}).get(_key(o))
+        if seen is None:
+            return np.tile(self.predict(o), (n, 1))
+        return seen[rng.integers(0, len(seen), size=n)]
 
 
 def _best_guess(values: np.ndarray, quantity: str) -> float:
@@ -108,7 +121,9 @@ def fit_prior(scenes: list[Scene]) -> PriorModel:
     best = {k: (_best_guess(np.array([o.weight_g for o in group]), "weight"),
                 _best_guess(np.array([o.stiffness for o in group]), "stiffness"))
             for k, group in by_key.items() if len(group) >= MIN_KEY_SAMPLES}
-    model = PriorModel(best, {}, categories)
+    seen = {k: np.array([(o.weight_g, o.stiffness) for o in group]) for k, group in by_key.items()
+            if len(group) >= MIN_KEY_SAMPLES}
+    model = PriorModel(best, {}, categories, seen)
     x = np.array([model._row(o) for o in objects])
     for prop in ("weight_g", "stiffness"):
         regressor = HistGradientBoostingRegressor(categorical_features=list(range(len(FEATURES))), max_iter=200,
@@ -146,6 +161,8 @@ class PriorAgent:
         self.program, graph, looks = granted_program(episode)
         model = _load_model(os.environ.get(MODEL_ENV, ""))
         self.graph = [replace(g, weight_g=w, stiffness=k) for g, (w, k) in zip(graph, map(model.predict, looks), strict=True)]
+        if not self.program[-1].type.startswith("query"):
+            self.graph = _most_probable(self.program, graph, looks, model, episode.seed)
 
     def act(self, observation: Observation) -> AgentAction:
         result = execute(self.program, self.graph)
@@ -157,3 +174,18 @@ class PriorAgent:
         if action is None or action.primitive in ("weigh", "squeeze"):
             return done()
         return primitive(action.primitive, action.target, action.side)
+
+
+def _most_probable(program: list[ProgramNode], graph: list[GraphObject], looks: list[Looks], model: PriorModel,
+                   seed: int) -> list[GraphObject]:
+    """A draw of the hidden properties under which the program's outcome (goal and targets) is the most
+    frequent one among ``CHOICE_SAMPLES`` draws."""
+    rng = np.random.default_rng(np.random.SeedSequence([0x9A1, seed]))
+    draws = np.stack([model.draws(look, rng, CHOICE_SAMPLES) for look in looks], axis=1)  # (samples, objects, 2)
+    outcomes: dict[tuple, list[int]] = {}
+    for i, sample in enumerate(draws):
+        drawn = [replace(g, weight_g=float(w), stiffness=float(k)) for g, (w, k) in zip(graph, sample, strict=True)]
+        result = execute(program, drawn)
+        outcomes.setdefault((result.status, result.goal, tuple(result.target)), []).append(i)
+    best = max(outcomes.values(), key=len)[0]
+    return [replace(g, weight_g=float(w), stiffness=float(k)) for g, (w, k) in zip(graph, draws[best], strict=True)]

@@ -26,7 +26,8 @@ from shopvrb2.programs.executor import ExecutionResult, GraphObject, Status, exe
 from shopvrb2.programs.program import ProgramNode, link_inputs
 
 MIN_WORDS, MAX_WORDS = 5, 16
-STIFFNESS_GAP = 0.15  # the softest/hardest must differ from the rest by this much to be decidable
+STIFFNESS_GAP = 0.36  # the softest/hardest must differ from the rest by this much: two squeezes within
+#: STIFFNESS_TOLERANCE (15 %) of their truths cannot swap an order whose ratio exceeds 1.15/0.85
 _OPPOSITE = {"left": "right", "right": "left"}
 _SLOT = re.compile(r"<([A-Z][A-Z0-9]*)>")
 

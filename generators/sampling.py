@@ -68,7 +68,7 @@ def sample_objects(object_set: ObjectSet, world: World, count: int, rng: np.rand
 
 def sample_hidden_properties(draws: list[ObjectDraw], settings: SceneSettings, rng: np.random.Generator) -> list[ObjectDraw] | None:
     """Weights = nominal × scale × (1 ± jitter), rounded to 0.1 g, pairwise at least ``min_weight_gap`` apart;
-    stiffness = the material's × (1 ± ``stiffness_jitter``).
+    stiffness = the material's × (1 ± ``stiffness_jitter``), as the spring the simulator applies at that mass.
 
     Returns None when some object finds no admissible weight in 100 draws (the caller re-samples the scene).
     This is the ``muble`` profile; the default profile is :func:`sample_hidden_model`.
@@ -85,8 +85,9 @@ def sample_hidden_properties(draws: list[ObjectDraw], settings: SceneSettings, r
                 break
         else:
             return None
-    stiffness = [round(MATERIALS[d.material].stiffness * (1 + rng.uniform(-settings.stiffness_jitter, settings.stiffness_jitter)), 1)
-                 for d in draws]
+    stiffness = [round(applied_stiffness(MATERIALS[d.material].stiffness
+                                         * (1 + rng.uniform(-settings.stiffness_jitter, settings.stiffness_jitter)), w / 1000.0), 1)
+                 for d, w in zip(draws, weights, strict=True)]
     return [_with_hidden(d, w, k) for d, w, k in zip(draws, weights, stiffness, strict=True)]
 
 
