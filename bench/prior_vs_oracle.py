@@ -50,6 +50,10 @@ def dataset(profile: str, train: int, test: int, families: str, workers: int) ->
 
 
 def run(agent: str, root: Path, workers: int) -> dict[str, Counter]:
+    if agent == "prior":
+        from shopvrb2.baselines.prior import prepare_model
+
+        prepare_model(root)  # fitted on the public train split, as 'shopvrb2 evaluate prior' does
     out = root.parent / f"{root.name}-eval-{agent}"
     result = evaluate(EvaluationConfig(agent=agent, root=str(root), isolation="inline"), out, workers=workers)
     tally: dict[str, Counter] = defaultdict(Counter)

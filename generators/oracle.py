@@ -111,7 +111,10 @@ def _move_to(sim: SceneView, side: str, targets: list[int], held: int | None) ->
         return _free_hand(sim, held)
     if held is not None:
         if wholly_on_side(sim, held, side):
-            return _act("open_gripper") if _put_down(sim, held) or _landed(sim, held) else _act("lower", held)
+            # a box's top says nothing of its floor: a carried object that touches nothing is lowered, never dropped
+            touches = bool(sim.contacts_of(held) - {FINGER_1, FINGER_2, ROBOT})
+            down = touches and (_put_down(sim, held) or _landed(sim, held))
+            return _act("open_gripper") if down else _act("lower", held)
         return _act("move", side=side) if sim.is_raised(held) else _act("lift", held)
     remaining = [t for t in targets if not wholly_on_side(sim, t, side)]
     return _reach(sim, remaining[0]) if remaining else None
