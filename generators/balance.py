@@ -13,7 +13,9 @@ from Monte-Carlo samples of the hidden model:
 - a query: the best guess of every queried value within the answer tolerance at most ``QUERY_MAX`` of the time.
 
 The decision depends only on the visible attributes, never on the drawn hidden values, so a task being
-posed tells a guesser nothing about its answer. The samples come from a fixed seed (deterministic).
+posed tells a guesser nothing about its answer beyond what the generator also demands of the drawn values
+(a stiffness choice's extreme ``STIFFNESS_GAP`` apart from the rest): the choice's prior is conditioned on
+that demand. The samples come from a fixed seed (deterministic).
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from shopvrb2.world.staging import applied_stiffness
 PRIOR_SAMPLES = 512
 CHOICE_MARGIN = 0.05
 QUERY_MAX = 0.045
+MIN_KEPT = 64  # prior samples that must remain after conditioning a choice on its decidability gap
 _GUESSES = 64  # candidate guesses of a query (quantiles of the prior)
 _SEED = 0xBA1A
 
@@ -60,10 +63,20 @@ def prior_of(cause: str, nominal_g: float, material: str, position: int) -> Prio
     return _prior(cause, round(nominal_g, 3), MATERIALS[material].stiffness, position)
 
 
-def _choice_too_easy(samples: np.ndarray, largest: bool) -> bool:
+def _choice_too_easy(samples: np.ndarray, largest: bool, min_gap: float = 0.0) -> bool:
+    """With ``min_gap``, only the samples whose extreme is that far (relative) from every other count: the
+    generator poses the choice only then, so a guesser may condition on it."""
     k = samples.shape[0]
     pick = samples.argmax(axis=0) if largest else samples.argmin(axis=0)
-    return np.bincount(pick, minlength=k).max() / samples.shape[1] > 1.0 / k + CHOICE_MARGIN
+    if min_gap:
+        extreme = samples[pick, np.arange(samples.shape[1])]
+        others = np.where(np.arange(k)[:, None] == pick[None, :], np.nan, samples)
+        ratio = np.nanmin(np.abs(extreme[None, :] - others) / np.minimum(extreme[None, :], others), axis=0)
+        kept = ratio >= min_gap
+        if kept.sum() < MIN_KEPT:
+            return True  # a gap this appearance almost never shows: posing it would tell the answer
+        pick = pick[kept]
+    return np.bincount(pick, minlength=k).max() / len(pick) > 1.0 / k + CHOICE_MARGIN
 
 
 def _order_too_easy(samples: np.ndarray) -> bool:
@@ -87,6 +100,12 @@ def _weight_tolerance(w: np.ndarray) -> np.ndarray:
     return np.array([TOLERANCE_SIGMAS * weighing_sigma_g(float(x), noise) + SIMULATED_BIAS_G for x in w])
 
 
+def _gap(node_type: str) -> float:
+    from shopvrb2.generators.instructions import STIFFNESS_GAP
+
+    return STIFFNESS_GAP if node_type == "filter_stiffness" else 0.0
+
+
 def appearance_decides(result: ExecutionResult, priors: list[Prior]) -> bool:
     """Whether a guesser that sees every object but measures nothing would answer ``result``'s task too
     well (see the module docstring); False for tasks that need no hidden property."""
@@ -98,7 +117,7 @@ def appearance_decides(result: ExecutionResult, priors: list[Prior]) -> bool:
             if node.type == "order_weight":
                 if _order_too_easy(samples):
                     return True
-            elif _choice_too_easy(samples, node.value in ("heaviest", "hardest")):
+            elif _choice_too_easy(samples, node.value in ("heaviest", "hardest"), _gap(node.type)):
                 return True
         elif node.type in ("query_weight", "query_stiffness"):
             rate = 1.0

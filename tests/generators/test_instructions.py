@@ -142,3 +142,17 @@ def test_malformed_templates_name_file_template_and_field(tmp_path, body, messag
     with pytest.raises(TemplateError) as info:
         load_template(path)
     assert "99_bad.yaml" in str(info.value) and "template 'x'" in str(info.value) and message in str(info.value)
+
+
+def test_a_stiffness_choice_is_balanced_on_the_gap_it_demands():
+    """A skewed prior against a narrow one with the same median: unconditioned the hardest is a coin toss,
+    but once the generator demands a 36 % gap the skewed one is nearly always the hardest (its long tail is
+    far, its short one near), so the balance, conditioned on that gap, must refuse the choice."""
+    from shopvrb2.generators.balance import _choice_too_easy
+    from shopvrb2.generators.instructions import STIFFNESS_GAP
+
+    rng = np.random.default_rng(0)
+    log_skewed = rng.permutation(np.concatenate([np.linspace(-0.35, 0.0, 256), np.linspace(0.0, 2.0, 256)]))
+    samples = np.stack([np.exp(log_skewed), np.exp(rng.permutation(np.linspace(-0.01, 0.01, 512)))])
+    assert not _choice_too_easy(samples, largest=True)
+    assert _choice_too_easy(samples, largest=True, min_gap=STIFFNESS_GAP)
