@@ -91,7 +91,7 @@ class WristScale:
 def stiffness_from_squeeze(low_force: float, high_force: float, opening_low: float, opening_high: float) -> float:
     """Contact stiffness (N/m) from the finger openings at two grip forces: two contacts in series (one
     per pad), so the opening shrinks by 2·ΔF/k. Nothing of the object enters; the fingers' own compliance
-    is nil (a rigid reference reads the capped spring within 1 %, tests/sim/test_squeeze.py)."""
+    is nil (a rigid reference reads the capped spring within 3 %, tests/sim/test_squeeze.py)."""
     closure = opening_low - opening_high
     if closure <= 0:
         return float("inf")
