@@ -48,6 +48,7 @@ PRESS_DEPTH = 0.003  # m the set-point goes below the landing point of a lowered
 # m below the table top that a lowered object is searched down to for contact: a bowl held by its rim
 # swings in the grasp, so its lowest point while descending is not where it hung when the search began
 SEARCH_DEPTH = 0.03
+CLOSE_STEPS = 16  # control steps; the fingers settle on an object in 5-10
 BUDGET = {"move": 500, "approach": 300, "lift": 120, "lower": 200}
 TABLE_LO = np.array([TABLE_CENTER_X - TABLE_SIZE[0] / 2, -TABLE_SIZE[1] / 2])
 TABLE_HI = np.array([TABLE_CENTER_X + TABLE_SIZE[0] / 2, TABLE_SIZE[1] / 2])
@@ -311,8 +312,11 @@ def _collided(sim: Simulation, i: int, grasp, budget: _Budget) -> PrimitiveResul
 
 
 def close_gripper(sim: Simulation, action: Action) -> PrimitiveResult:
-    """Close the fingers with the grip force; fails with ``grasp_missed`` if nothing ends up between them."""
-    steps = sim.robot.actuate_gripper(True)
+    """Close the fingers with the grip force for a fixed time (``CLOSE_STEPS``, longer only in the rare grasp
+    that has not settled by then); fails with ``grasp_missed`` if nothing ends up between them. The fixed
+    time matters: how long the fingers take to settle depends on the object's mass (its contact spring
+    follows MuJoCo's regulariser), and the step count is reported to the agent."""
+    steps = sim.robot.actuate_gripper(True, min_steps=CLOSE_STEPS)
     sim.robot.hold(2)
     if sim.held_object() is None:
         return _fail("grasp_missed", steps + 2)
