@@ -82,11 +82,28 @@ GENERATE_EXAMPLES = """
   shopvrb2 generate --scenes 50 --out demo          # a small SHOP-VRB2 set in ./demo
   shopvrb2 generate                                 # the full 12000-scene benchmark (2-3.5 h on 2 cores)
   shopvrb2 generate --dataset ycb-vrb               # the 30 YCB-VRB scenes
+  shopvrb2 generate --dataset ycb-vrb --train-scenes 330   # the same 30 test scenes + 300 train / 30 val
   shopvrb2 generate --scenes 12000 --workers 8 --resolution 848x480
   shopvrb2 generate --scenes 120 --families +stiffness --out stiff   # adds the stiffness families
+  shopvrb2 generate --scenes 1200 --levels all --level-episodes 20   # + the level test splits
 
 Rerun the same command after an interruption: finished shards are kept and the job resumes.
 """
+
+
+def _training_layout(dataset: str, scenes: int | None, split_ratios: str | None, train: int) -> tuple[int, str]:
+    """(--scenes, --split-ratios) for ``--train-scenes N``: the default test split plus N train/val scenes."""
+    from shopvrb2.errors import InvalidInputError
+    from shopvrb2.generators.config import DEFAULT_SCENES, DEFAULT_SPLIT_RATIOS
+
+    if DEFAULT_SPLIT_RATIOS[dataset][:2] != (0.0, 0.0):
+        raise InvalidInputError(f"--train-scenes is for datasets whose default is a test split only (ycb-vrb); "
+                                f"{dataset} has train/val splits: use --scenes and --split-ratios")
+    if train < 2 or scenes is not None or split_ratios is not None:
+        raise InvalidInputError("--train-scenes N (N >= 2) sets the layout itself: leave out --scenes and --split-ratios")
+    val = max(1, round(train / 11))
+    test = DEFAULT_SCENES[dataset]
+    return test + train, f"{train - val}:{val}:{test}"
 
 
 @app.command(epilog=GENERATE_EXAMPLES)
@@ -105,6 +122,9 @@ def generate(
     keyframe_format: Annotated[str, typer.Option(help="Keyframe RGB encoding: jpeg (quality 95) or png (lossless; slower, 4x the bytes). Depth is always 16-bit PNG.")] = "jpeg",
     secret: Annotated[Path | None, typer.Option(help="The organiser's secret file: the private (test) split becomes a challenge split drawn from it, with no public rows. Without it the test split is reproducible from the public seed.")] = None,
     weights: Annotated[str, typer.Option("--weights", help="Hidden-property profile: default (contents, wall and density variation, soft/firm variants; tasks balanced against appearance) or muble (the original SHOP-VRB2 rule, for comparison with the paper).")] = "default",
+    levels: Annotated[str, typer.Option("--levels", help="Generalisation levels to add as private test splits: all, or a comma list of names or numbers (docs/levels.md). Held-out combinations are then kept out of train, val and test.")] = "",
+    level_episodes: Annotated[int, typer.Option("--level-episodes", help="Episodes per family of each level split.")] = 100,
+    train_scenes: Annotated[int, typer.Option("--train-scenes", help="ycb-vrb: also make N training scenes (train:val 10:1), numbered after the fixed test split, which stays the default job's scenes.")] = 0,
 ) -> None:
     """Generate scenes (sample, place, settle in MuJoCo, render RGB-D + masks) into Parquet splits."""
     from shopvrb2.catalog import OBJECT_SETS
@@ -114,14 +134,17 @@ def generate(
 
     OBJECT_SETS.get(dataset)
     width, height = _parse_resolution(resolution)
+    if train_scenes:
+        scenes, split_ratios = _training_layout(dataset, scenes, split_ratios, train_scenes)
     secret_bytes = read_secret(secret) if secret is not None else None
     config = GenerateConfig(
         secret_id=secret_id(secret_bytes) if secret_bytes else "",
-        dataset=dataset, scenes=DEFAULT_SCENES[dataset] if scenes is None else scenes, seed=seed,
-        split_ratios=_parse_ratios(split_ratios) if split_ratios else DEFAULT_SPLIT_RATIOS[dataset],
+        dataset=dataset, scenes=DEFAULT_SCENES.get(dataset, 1) if scenes is None else scenes, seed=seed,
+        split_ratios=_parse_ratios(split_ratios) if split_ratios else DEFAULT_SPLIT_RATIOS.get(dataset, (10.0, 1.0, 1.0)),
         shard_size=shard_size, families=families, sequences=sequences,
         scene=SceneSettings(width=width, height=height, weight_profile=_weight_profile(weights)),
-        keyframe_format=keyframe_format,
+        keyframe_format=keyframe_format, levels=tuple(p for p in levels.split(",") if p.strip()),
+        level_episodes=level_episodes, test_first=bool(train_scenes),
     )
     n_workers = _workers(workers)
     out = out or Path("shopvrb2-data") / dataset
@@ -159,6 +182,9 @@ def info(root: DirArg, format: FormatOpt = "human") -> None:
     kinds = stats["split_kinds"]
     console.print("splits: " + ", ".join(f"{k} {v}" + (f" ({kinds[k]})" if kinds[k] != "public" else "")
                                          for k, v in stats["splits"].items()))
+    for level in stats["levels"]:
+        console.print(f"level {level['number']} [bold]{level['name']}[/bold] ({level['title']}): {level['held_out']}",
+                      highlight=False)
     console.print("objects per scene: " + ", ".join(f"{k}: {v}" for k, v in stats["objects_per_scene"].items())
                   + "   table halves: " + ", ".join(f"{k} {v}" for k, v in stats["table_halves"].items())
                   + f"   re-sampled: {stats['resampled_fraction']:.1%}")
@@ -307,7 +333,7 @@ def evaluate(
     sandbox: Annotated[bool, typer.Option(help="Confine the agent's process with Landlock so it cannot read the dataset or the results (where the kernel allows).")] = True,
     sign_key: Annotated[Path | None, typer.Option(help="The organiser's Ed25519 private key ('shopvrb2 keygen'): sign the results.")] = None,
     checkpoint: Annotated[Path | None, typer.Option(help="clier only: a checkpoint folder from 'shopvrb2 train clier' (default: the shipped one).")] = None,
-    gt: Annotated[str, typer.Option(help="clier only: ablations with ground truth: program, or program,planner; opens those grants (unranked).")] = "",
+    gt: Annotated[str, typer.Option(help="clier only: ablations with ground truth, a comma list of program, planner, pose, attributes (pose and attributes: vision track); opens those grants (unranked).")] = "",
 ) -> None:
     """Run an agent closed-loop on a split; print the success and failure-type tables; write a submission."""
     if (checkpoint or gt) and agent != "clier":
@@ -475,9 +501,10 @@ def leaderboard(
 
 
 def _add_train_commands() -> None:
-    from shopvrb2.baselines.clier.command import train_app
+    from shopvrb2.baselines.clier.command import TABLES_EXAMPLES, tables, train_app
 
     app.add_typer(train_app, name="train")
+    app.command("tables", epilog=TABLES_EXAMPLES)(tables)
 
 
 _add_train_commands()

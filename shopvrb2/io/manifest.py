@@ -8,7 +8,7 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
 from shopvrb2.errors import DatasetFileError
-from shopvrb2.io.layout import CARD_PATH, FORMAT_VERSION, MANIFEST_PATH, atomic_write_text
+from shopvrb2.io.layout import CARD_PATH, FORMAT_VERSION, MANIFEST_PATH, atomic_write_text, format_readable
 
 
 class ShardEntry(BaseModel):
@@ -18,6 +18,17 @@ class ShardEntry(BaseModel):
     rows: int
     first_index: int
     sha256: str
+
+
+class LevelEntry(BaseModel):
+    """A generalisation level of the dataset: its test split and how it was held out (docs/levels.md)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+    name: str  # the split
+    number: int
+    title: str
+    held_out: str
+    episodes_per_family: int
 
 
 class Manifest(BaseModel):
@@ -36,6 +47,7 @@ class Manifest(BaseModel):
     sequence_shards: list[ShardEntry] = []  # oracle demonstrations (Keyframe rows); private splits' under private/
     private_scene_shards: list[ShardEntry] = []  # challenge splits: the scene rows, only under private/
     split_kinds: dict[str, str] = {}  # split → public, reproducible (private, from the public seed) or challenge
+    levels: list[LevelEntry] = []  # generalisation-level splits (generate --levels), in level order
 
     def split_kind(self, split: str) -> str:
         """How ``split`` is published: public, reproducible or challenge."""
@@ -69,8 +81,9 @@ def read_manifest(root: Path) -> Manifest:
     try:
         payload = json.loads(path.read_text())
         version = str(payload.get("format_version", "?")) if isinstance(payload, dict) else "?"
-        if version.split(".")[0] != FORMAT_VERSION.split(".")[0]:
-            raise DatasetFileError(f"{root}: dataset format {version}, this shopvrb2 reads format {FORMAT_VERSION}; "
+        if not format_readable(version):
+            raise DatasetFileError(f"{root}: dataset format {version}, this shopvrb2 reads format {FORMAT_VERSION} "
+                                   "(2.1 added keyframe table/robot masks and level splits); "
                                    "regenerate it with 'shopvrb2 generate' (same seed and settings) or install the "
                                    "shopvrb2 that wrote it")
         return Manifest.model_validate(payload)

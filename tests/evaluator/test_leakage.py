@@ -1,4 +1,5 @@
-"""Leakage: nothing the protocol returns, except a measurement, predicts an object's weight.
+"""Leakage: the protocol's proprioception, control steps and timings do not predict an object's weight;
+the held object's own pose does, coarsely (bounded below).
 
 The design is counterfactual, so appearance cannot confound it: the same objects of real scenes are lifted
 again and again with only their mass changed (drawn at random, 40–600 g; every run its own episode seed),
@@ -9,9 +10,13 @@ unloaded response, as a model learned on the public train split would give it). 
 the simulator's full-precision state finds the sag (the attack is real); on the protocol's observations it
 does no better than the appearance prior, which here (weights independent of appearance) is the mean.
 
-The held object's own pose is checked too: before the measurement work (issue 14) was merged, its slip in
-the grasp grew with its weight and predicted it better than the prior (this test was an expected failure);
-on the merged physics it no longer does. Which of that work's changes removed the cue was not isolated.
+The held object's own pose is a physical weight cue that the protocol does not hide: it creeps down in
+the grasp (MuJoCo's soft contacts), sinks with the arm and shifts between the fingers, by amounts that
+grow with its weight, and its height after ``lift`` predicts the weight with about 0.7 of the prior's
+error. Hiding it (reporting a held object rigidly attached to the reported hand) was tried and withdrawn:
+the grasp offset really changes while carrying, so agents that align a carried object with its target
+looped (the docs' state agent fell from 199/200 to 957/1000). The cue needs the same lift as ``weigh``
+and is far too coarse to answer a query: the test bounds it there.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ from shopvrb2.evaluator.protocol import done, primitive
 from shopvrb2.evaluator.runner import InProcessAgent, run_episode
 from shopvrb2.io.dataset import load_episodes
 from shopvrb2.records import Observation
+from shopvrb2.sim.checks import weight_tolerance_g
 from shopvrb2.sim.simulation import Simulation
 from shopvrb2.world.assembly import build_world
 
@@ -52,8 +58,10 @@ def _features(robot_before, robot_after, steps: list[int], sim_time: float) -> l
 
 
 def _held(before, after) -> list[float]:
-    """The held object's rise during ``lift`` relative to the hand's (its slip in the grasp)."""
-    return [after[1].position[2] - before[1].position[2] - (after[0].eef_position[2] - before[0].eef_position[2])]
+    """The held object during ``lift``: its rise relative to the hand's (its slip in the grasp), its own
+    rise, and its height after it."""
+    rise = after[1].position[2] - before[1].position[2]
+    return [rise - (after[0].eef_position[2] - before[0].eef_position[2]), rise, after[1].position[2]]
 
 
 def _centred(rows: list, column: int) -> tuple[np.ndarray, np.ndarray]:
@@ -100,7 +108,8 @@ def lifts(small_dataset):
                 protocol = _features(seen[-2].robot, seen[-1].robot, steps, seen[-1].sim_time)
                 raw = _features(states[-2][0], states[-1][0], steps, seen[-1].sim_time)
                 held = _held((seen[-2].robot, seen[-2].objects[obj.index]), (seen[-1].robot, seen[-1].objects[obj.index]))
-                rows.append(((scene.scene_id, obj.index), weight, protocol, raw, held))
+                true_held = _held((states[-2][0], states[-2][1][obj.index]), (states[-1][0], states[-1][1][obj.index]))
+                rows.append(((scene.scene_id, obj.index), weight, protocol, raw, held, true_held))
     assert len(rows) >= 60, "too few successful lifts to fit anything"
     return rows
 
@@ -119,7 +128,16 @@ def test_the_protocol_predicts_weight_no_better_than_the_prior(lifts):
         assert loo_rmse(protocol, weights, ridge) > 0.95 * prior, f"ridge {ridge}: the protocol leaks the weight"
 
 
-def test_the_held_objects_pose_predicts_weight_no_better_than_the_prior(lifts):
-    held, weights = _centred(lifts, 4)
+def test_the_held_objects_true_pose_would_weigh_it(lifts):
+    held, weights = _centred(lifts, 5)
     prior = loo_rmse(np.zeros((len(weights), 0)), weights, 1.0)
-    assert loo_rmse(held, weights, 1.0) > 0.95 * prior
+    assert min(loo_rmse(held[:, [k]], weights, 1.0) for k in range(held.shape[1])) < 0.8 * prior, \
+        "the slip and sag of a held object are the attack the protocol must hide"
+
+
+def test_the_held_objects_pose_is_far_too_coarse_to_replace_weigh(lifts):
+    held, weights = _centred(lifts, 4)
+    best = min(loo_rmse(held[:, columns], weights, ridge) for columns in ([0], [1], [2], [0, 1, 2]) for ridge in (1.0, 10.0))
+    worst_tolerance = max(weight_tolerance_g(w) for w in weights)
+    assert best > 0.5 * loo_rmse(np.zeros((len(weights), 0)), weights, 1.0)
+    assert best > 10 * worst_tolerance, "the held object's pose would answer weight queries without weigh"
