@@ -31,6 +31,7 @@ PUSH_REGION = ((0.30, 0.70), (-0.35, 0.35))  # where a pushed object may end up 
 SETTLE_STEPS = 60  # control steps for a shoved object to come to rest
 PUSH_SPEED, PUSH_ACCELERATION, PUSH_GAIN = 0.15, 0.6, 30.0  # m/s, m/s², 1/s of the shove's speed profile
 PUSH_MAX_STEPS = 150  # control steps the shove may last
+PUSH_CORRECTION = 2 * PUSH_ACCELERATION  # m/s²: how far the shove's force may stray from the sliding friction
 
 
 @dataclass
@@ -117,15 +118,19 @@ def _shove(sim: Simulation, i: int, direction: np.ndarray, distance: float) -> f
     mass = float(model.body_mass[body])
     friction = float(max(model.geom_friction[slot.collision_geoms, 0].max(), model.geom_friction[sim.world.table_geoms, 0].max()))
     axis = np.array([*direction, 0.0])
-    start = sim.pose(i)[0][:2]
+    start = sim.com(i)[:2]
     for step in range(PUSH_MAX_STEPS):
-        travelled = float((sim.pose(i)[0][:2] - start) @ direction)
-        speed = float(data.qvel[slot.qvel : slot.qvel + 2] @ direction)
+        travelled = float((sim.com(i)[:2] - start) @ direction)
+        speed = _com_velocity(sim, i)[:2] @ direction
         wanted = min(PUSH_SPEED, PUSH_ACCELERATION * (step + 1) / CONTROL_HZ,
                      math.sqrt(2.0 * PUSH_ACCELERATION * max(distance - travelled, 0.0)))
         if wanted < 1e-3 and speed < 0.01:
             break
-        force = mass * float(np.clip(friction * GRAVITY * (wanted > 0) + PUSH_GAIN * (wanted - speed), 0.0, 2 * friction * GRAVITY))
+        # the sliding friction plus a bounded correction: a shove that overpowers friction (it once allowed
+        # twice) makes a tall object hop and stick in turn at the control rate; past the distance the hand lets go
+        sliding = friction * GRAVITY if wanted > 0 else 0.0
+        force = mass * float(np.clip(sliding + PUSH_GAIN * (wanted - speed), max(sliding - PUSH_CORRECTION, 0.0),
+                                     friction * GRAVITY + PUSH_CORRECTION))
         height = sim.com(i)[2] - sim.aabb(i)[0][2]
         data.xfrc_applied[body, :3] = force * axis
         data.xfrc_applied[body, 3:] = np.cross([0.0, 0.0, -height], force * axis)  # the force acts at the base
@@ -133,3 +138,12 @@ def _shove(sim: Simulation, i: int, direction: np.ndarray, distance: float) -> f
     data.xfrc_applied[body] = 0.0
     sim.robot.hold(SETTLE_STEPS)
     return float(np.linalg.norm(sim.pose(i)[0][:2] - start))
+
+
+def _com_velocity(sim: Simulation, i: int) -> np.ndarray:
+    """World velocity of object ``i``'s centre of mass. A tall object rocks on its foot while it slides, and
+    its body origin (the bottom centre) then swings at several times the speed of its mass."""
+    slot = sim.world.slots[sim.slots[i]]
+    body, data = slot.body, sim.data
+    spin = data.xmat[body].reshape(3, 3) @ data.qvel[slot.qvel + 3 : slot.qvel + 6]  # a free joint's is local
+    return data.qvel[slot.qvel : slot.qvel + 3] + np.cross(spin, data.xipos[body] - data.xpos[body])

@@ -310,7 +310,9 @@ def cylinder(*, scale: float, diameter: float, height: float, cap_height: float 
     cap_r = (cap_diameter * scale / 2) if cap_diameter else r
     body_h = H - cap_h
     visual = [_mesh_part(_cylinder_mesh(r, body_h, 0.0))]
-    collision = [_cylinder(r, body_h, 0.0)]
+    # it stands on a square foot as a vessel does: a cylinder on the table top met it in one contact
+    # point, on which a shoved can rocked and walked at a third of its friction (docs/performance.md)
+    collision = _standing_disc(r, body_h - WALL_CLEARANCE, 0.0)
     if cap_h > 0:
         visual.append(_mesh_part(_cylinder_mesh(cap_r, cap_h, body_h), Tint(**cap) if cap else None))
         collision.append(_cylinder(cap_r, cap_h, body_h))
