@@ -111,8 +111,11 @@ def _push(sim: Simulation, rng: np.random.Generator) -> str:
 def _shove(sim: Simulation, i: int, direction: np.ndarray, distance: float) -> float:
     """Slide object ``i`` by about ``distance`` along ``direction`` with a force and torque through MuJoCo's
     ``xfrc_applied``: the force tracks a gentle speed profile (up to ``PUSH_SPEED``, speeding up and braking
-    at ``PUSH_ACCELERATION``) and acts at the object's base (a force at the centre of mass plus its moment),
-    as a hand pushing low on it would, so friction does not tip it. Returns how far it went once at rest."""
+    at ``PUSH_ACCELERATION``, on the speed of the object's mass) and acts at the object's base (a force at the
+    centre of mass plus its moment), as a hand pushing low on it would, so friction does not tip it. The force
+    stays within ``PUSH_CORRECTION`` of the sliding friction: one that overpowered friction (up to twice it)
+    made a tall object hop and stick in turn at the control rate. Past the distance the hand lets go.
+    Returns how far the mass went once at rest."""
     slot = sim.world.slots[sim.slots[i]]
     body, model, data = slot.body, sim.model, sim.data
     mass = float(model.body_mass[body])
@@ -126,8 +129,6 @@ def _shove(sim: Simulation, i: int, direction: np.ndarray, distance: float) -> f
                      math.sqrt(2.0 * PUSH_ACCELERATION * max(distance - travelled, 0.0)))
         if wanted < 1e-3 and speed < 0.01:
             break
-        # the sliding friction plus a bounded correction: a shove that overpowers friction (it once allowed
-        # twice) makes a tall object hop and stick in turn at the control rate; past the distance the hand lets go
         sliding = friction * GRAVITY if wanted > 0 else 0.0
         force = mass * float(np.clip(sliding + PUSH_GAIN * (wanted - speed), max(sliding - PUSH_CORRECTION, 0.0),
                                      friction * GRAVITY + PUSH_CORRECTION))
@@ -137,7 +138,7 @@ def _shove(sim: Simulation, i: int, direction: np.ndarray, distance: float) -> f
         sim.robot.hold(1)
     data.xfrc_applied[body] = 0.0
     sim.robot.hold(SETTLE_STEPS)
-    return float(np.linalg.norm(sim.pose(i)[0][:2] - start))
+    return float(np.linalg.norm(sim.com(i)[:2] - start))
 
 
 def _com_velocity(sim: Simulation, i: int) -> np.ndarray:
