@@ -74,15 +74,22 @@ def _raw_rate(sim, scene, steps: int = 1000) -> tuple[float, float]:
 
 
 class _StepRecorder:
-    """Records the controls and step counts of every ``mujoco.mj_step`` call made inside the block."""
+    """Records the controls and step counts of every ``mujoco.mj_step`` call made inside the block, and the
+    actuator parameters wherever the episode changed them (the squeeze sets the finger servos' force range
+    and bias: force control at 2 and 6 N); a replay without them ran the squeeze at the default grip."""
 
     def __init__(self) -> None:
-        self.calls: list[tuple[np.ndarray, int]] = []
+        self.calls: list[tuple[np.ndarray, int, tuple[np.ndarray, np.ndarray] | None]] = []
         self._step = mujoco.mj_step
+        self._params: tuple[np.ndarray, np.ndarray] | None = None
 
     def __enter__(self) -> _StepRecorder:
         def step(model, data, nstep=1):
-            self.calls.append((data.ctrl.copy(), nstep))
+            params = None
+            if self._params is None or not (np.array_equal(self._params[0], model.actuator_forcerange)
+                                            and np.array_equal(self._params[1], model.actuator_biasprm)):
+                params = self._params = (model.actuator_forcerange.copy(), model.actuator_biasprm.copy())
+            self.calls.append((data.ctrl.copy(), nstep, params))
             self._step(model, data, nstep=nstep)
 
         mujoco.mj_step = step
@@ -93,12 +100,12 @@ class _StepRecorder:
 
     @property
     def steps(self) -> int:
-        return sum(n for _, n in self.calls)
+        return sum(n for _, n, _ in self.calls)
 
 
-def _replayed_rate(sim, scene, calls: list[tuple[np.ndarray, int]]) -> tuple[float, bool]:
-    """Raw ``mj_step`` through exactly the episode's states: its recorded controls, from the staged scene;
-    and whether the replay ended in the episode's final state."""
+def _replayed_rate(sim, scene, calls: list) -> tuple[float, bool]:
+    """Raw ``mj_step`` through exactly the episode's states: its recorded controls and actuator parameters,
+    from the staged scene; and whether the replay ended in the episode's final state."""
     from shopvrb2.world.staging import stage_scene
 
     final = sim.data.qpos.copy()
@@ -106,10 +113,12 @@ def _replayed_rate(sim, scene, calls: list[tuple[np.ndarray, int]]) -> tuple[flo
     sim.robot.reset()
     model, data = sim.model, sim.data
     t0 = time.perf_counter()
-    for ctrl, nstep in calls:
+    for ctrl, nstep, params in calls:
+        if params is not None:
+            model.actuator_forcerange[:], model.actuator_biasprm[:] = params
         data.ctrl[:] = ctrl
         mujoco.mj_step(model, data, nstep=nstep)
-    rate = sum(n for _, n in calls) / (time.perf_counter() - t0)
+    rate = sum(n for _, n, _ in calls) / (time.perf_counter() - t0)
     return rate, bool(np.array_equal(final, data.qpos))
 
 
