@@ -40,7 +40,7 @@ def chance(scene) -> float | None:
 
 
 def dataset(profile: str, train: int, test: int, families: str, workers: int) -> Path:
-    n_families = len(resolve_families(families))
+    n_families = len(resolve_families(families, profile))
     root = Path(f"/tmp/issue-14/prior-{profile}-{train}-{test}-{families.strip('+')}")
     scenes = train + test * n_families
     config = GenerateConfig(scenes=scenes, seed=5, split_ratios=(train, 0, test * n_families), sequences=False,

@@ -84,13 +84,12 @@ class GenerateConfig(BaseModel):
                              f"shards of about {estimate_mb:.0f} MB; use at most {int(self.shard_size * 500 / estimate_mb)}")
         return self
 
-    @field_validator("families")
-    @classmethod
-    def _known_families(cls, v: str) -> str:
+    @model_validator(mode="after")
+    def _known_families(self) -> GenerateConfig:
         from shopvrb2.generators.templates import resolve_families
 
-        resolve_families(v)  # raises with the known names
-        return v
+        resolve_families(self.families, self.scene.weight_profile)  # raises with the known names
+        return self
 
     @field_validator("levels")
     @classmethod
@@ -108,7 +107,7 @@ class GenerateConfig(BaseModel):
             from shopvrb2.generators.templates import resolve_families
 
             frames = heldout_phrasings()["texts"]
-            missing = [t.family for t in resolve_families(self.families) if t.family not in frames]
+            missing = [t.family for t in resolve_families(self.families, self.scene.weight_profile) if t.family not in frames]
             if missing:
                 raise ValueError(f"level heldout_phrasings has no held-out frames for {', '.join(missing)} "
                                  "(templates/heldout/phrasings.yaml); leave the level or the family out")

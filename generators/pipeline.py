@@ -120,7 +120,7 @@ def split_counts(total: int, ratios: tuple[float, float, float]) -> dict[str, in
 
 def all_counts(config: GenerateConfig) -> dict[str, int]:
     """Scenes per split: the i.i.d. splits by ratio, then ``level_episodes`` per family for each level."""
-    per_level = config.level_episodes * len(resolve_families(config.families))
+    per_level = config.level_episodes * len(resolve_families(config.families, config.scene.weight_profile))
     return {**split_counts(config.scenes, config.split_ratios), **dict.fromkeys(config.levels, per_level)}
 
 
@@ -198,7 +198,7 @@ def make_shard(task: ShardTask) -> ShardResult:
     """
     t0 = time.perf_counter()
     generator = _generator(_object_set(task), _settings(task))
-    templates = resolve_families(task.config.families)
+    templates = resolve_families(task.config.families, task.config.scene.weight_profile)
     levels = resolve_levels(",".join(task.config.levels))
     policy = policy_for(task.split, levels)
     scenes = [generator.make(i, task.scene_seed, task.split, templates[(i - task.split_start) % len(templates)], policy)

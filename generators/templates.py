@@ -56,6 +56,10 @@ class Template(BaseModel):
     constraints: tuple[Constraint, ...] = ()
     program: tuple[str, ...]
     texts: tuple[str, ...]
+    #: the weight profiles whose scenes can pose it (a query whose answer appearance would guess too often
+    #: under the default profile's balancing is posed only in 'muble'); ``why`` says why, where not both
+    profiles: tuple[Literal["default", "muble"], ...] = ("default", "muble")
+    why: str = ""
 
     @model_validator(mode="after")
     def _consistent(self) -> Template:
@@ -152,17 +156,21 @@ def builtin_templates(extensions: tuple[str, ...] = ()) -> tuple[Template, ...]:
     return tuple(templates)
 
 
-def resolve_families(spec: str) -> tuple[Template, ...]:
+def resolve_families(spec: str, profile: str = "default") -> tuple[Template, ...]:
     """Parse ``--families``: 'all' (the 10 SHOP-VRB2 families), '+stiffness' (the 10 plus an extension),
-    or a comma list of family names (extension families need their '+extension' too)."""
+    or a comma list of family names (extension families need their '+extension' too). An extension adds
+    only the families that ``profile`` (the weight profile) can pose; naming one it cannot is an error."""
     parts = [p.strip() for p in spec.split(",") if p.strip()]
     extensions = tuple(p[1:] for p in parts if p.startswith("+"))
     names = [p for p in parts if not p.startswith("+") and p != "all"]
     templates = builtin_templates(extensions)
     if not names:
-        return templates
+        return tuple(t for t in templates if profile in t.profiles)
     known = {t.family: t for t in templates}
     for name in names:
         if name not in known:
             raise InvalidInputError(f"unknown family {name!r}; known: {', '.join(known)}")
+        if profile not in known[name].profiles:
+            raise InvalidInputError(f"family {name!r} cannot be posed in the {profile!r} weight profile "
+                                    f"({known[name].why}); use --weights {known[name].profiles[0]} or leave it out")
     return tuple(known[n] for n in names)

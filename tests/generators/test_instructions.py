@@ -5,7 +5,7 @@ import collections
 import numpy as np
 import pytest
 
-from shopvrb2.errors import TemplateError
+from shopvrb2.errors import InvalidInputError, TemplateError
 from shopvrb2.generators.config import SceneSettings
 from shopvrb2.generators.instructions import MAX_WORDS, MIN_WORDS, generate_instruction
 from shopvrb2.generators.language import matches, word_count
@@ -117,8 +117,12 @@ def test_the_same_rng_gives_the_same_instruction():
 
 
 def test_stiffness_extension_is_one_template_folder():
-    templates = resolve_families("+stiffness")
+    templates = resolve_families("+stiffness", "muble")
     assert [t.family for t in templates][-2:] == ["pick_up_stiffness", "measure_stiffness_single"]
+    # the default profile's balancing cannot pose the stiffness query: the extension adds only the choice
+    assert [t.family for t in resolve_families("+stiffness")][-2:] == ["stack_order", "pick_up_stiffness"]
+    with pytest.raises(InvalidInputError, match="cannot be posed in the 'default' weight profile"):
+        resolve_families("+stiffness,measure_stiffness_single")
     rng = np.random.default_rng(0)
     made = [generate_instruction(templates[-2], g, rng) for g in random_graphs(200, seed=2)]
     made = [m for m in made if m is not None]
