@@ -14,6 +14,7 @@ import argparse
 import collections
 import json
 import statistics
+import sys
 import time
 from dataclasses import asdict, dataclass
 from functools import lru_cache
@@ -200,7 +201,8 @@ def main() -> None:
         # scene generation plus demonstration, per episode, on `workers` parallel workers
         "projected_hours_12000_scenes_with_demos": round(
             12000 * statistics.fmean(e.generate_s + e.wall_s for e in episodes) / args.workers / 3600, 2),
-        "workers": args.workers, "images": args.images, "seed": args.seed,
+        "workers": args.workers, "images": args.images, "seed": args.seed, "dataset": args.dataset,
+        "command": "bench/oracle_episodes.py " + " ".join(sys.argv[1:]),
         "episodes": [asdict(e) for e in episodes if not e.success],
     }
     print(json.dumps({k: v for k, v in result.items() if k not in ("families", "episodes")}, indent=2))

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 import time
 from collections import Counter, defaultdict
 from pathlib import Path
@@ -91,7 +92,8 @@ def main() -> None:
                 "chance": round(sum(levels[family]) / len(levels[family]), 3) if levels[family] else None,
             }
         report[f"{profile}{'' if args.families == 'all' else ' ' + args.families}"] = {
-            "train_scenes": args.train, "families": rows, "seconds": round(time.perf_counter() - t0, 1)}
+            "train_scenes": args.train, "families": rows, "seconds": round(time.perf_counter() - t0, 1),
+            "command": "bench/prior_vs_oracle.py " + " ".join(sys.argv[1:])}
         print(profile, json.dumps(rows, indent=1), flush=True)
     args.out.parent.mkdir(exist_ok=True)
     args.out.write_text(json.dumps(report, indent=2) + "\n")
