@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 import time
 from collections import Counter, defaultdict
 from pathlib import Path
@@ -40,7 +41,7 @@ def chance(scene) -> float | None:
 
 
 def dataset(profile: str, train: int, test: int, families: str, workers: int) -> Path:
-    n_families = len(resolve_families(families))
+    n_families = len(resolve_families(families, profile))
     root = Path(f"/tmp/issue-14/prior-{profile}-{train}-{test}-{families.strip('+')}")
     scenes = train + test * n_families
     config = GenerateConfig(scenes=scenes, seed=5, split_ratios=(train, 0, test * n_families), sequences=False,
@@ -50,6 +51,10 @@ def dataset(profile: str, train: int, test: int, families: str, workers: int) ->
 
 
 def run(agent: str, root: Path, workers: int) -> dict[str, Counter]:
+    if agent == "prior":
+        from shopvrb2.baselines.prior import prepare_model
+
+        prepare_model(root)  # fitted on the public train split, as 'shopvrb2 evaluate prior' does
     out = root.parent / f"{root.name}-eval-{agent}"
     result = evaluate(EvaluationConfig(agent=agent, root=str(root), isolation="inline"), out, workers=workers)
     tally: dict[str, Counter] = defaultdict(Counter)
@@ -87,7 +92,8 @@ def main() -> None:
                 "chance": round(sum(levels[family]) / len(levels[family]), 3) if levels[family] else None,
             }
         report[f"{profile}{'' if args.families == 'all' else ' ' + args.families}"] = {
-            "train_scenes": args.train, "families": rows, "seconds": round(time.perf_counter() - t0, 1)}
+            "train_scenes": args.train, "families": rows, "seconds": round(time.perf_counter() - t0, 1),
+            "command": "bench/prior_vs_oracle.py " + " ".join(sys.argv[1:])}
         print(profile, json.dumps(rows, indent=1), flush=True)
     args.out.parent.mkdir(exist_ok=True)
     args.out.write_text(json.dumps(report, indent=2) + "\n")

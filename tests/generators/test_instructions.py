@@ -5,7 +5,7 @@ import collections
 import numpy as np
 import pytest
 
-from shopvrb2.errors import TemplateError
+from shopvrb2.errors import InvalidInputError, TemplateError
 from shopvrb2.generators.config import SceneSettings
 from shopvrb2.generators.instructions import MAX_WORDS, MIN_WORDS, generate_instruction
 from shopvrb2.generators.language import matches, word_count
@@ -117,8 +117,12 @@ def test_the_same_rng_gives_the_same_instruction():
 
 
 def test_stiffness_extension_is_one_template_folder():
-    templates = resolve_families("+stiffness")
+    templates = resolve_families("+stiffness", "muble")
     assert [t.family for t in templates][-2:] == ["pick_up_stiffness", "measure_stiffness_single"]
+    # the default profile's balancing cannot pose the stiffness query: the extension adds only the choice
+    assert [t.family for t in resolve_families("+stiffness")][-2:] == ["stack_order", "pick_up_stiffness"]
+    with pytest.raises(InvalidInputError, match="cannot be posed in the 'default' weight profile"):
+        resolve_families("+stiffness,measure_stiffness_single")
     rng = np.random.default_rng(0)
     made = [generate_instruction(templates[-2], g, rng) for g in random_graphs(200, seed=2)]
     made = [m for m in made if m is not None]
@@ -142,3 +146,17 @@ def test_malformed_templates_name_file_template_and_field(tmp_path, body, messag
     with pytest.raises(TemplateError) as info:
         load_template(path)
     assert "99_bad.yaml" in str(info.value) and "template 'x'" in str(info.value) and message in str(info.value)
+
+
+def test_a_stiffness_choice_is_balanced_on_the_gap_it_demands():
+    """A skewed prior against a narrow one with the same median: unconditioned the hardest is a coin toss,
+    but once the generator demands a 36 % gap the skewed one is nearly always the hardest (its long tail is
+    far, its short one near), so the balance, conditioned on that gap, must refuse the choice."""
+    from shopvrb2.generators.balance import _choice_too_easy
+    from shopvrb2.generators.instructions import STIFFNESS_GAP
+
+    rng = np.random.default_rng(0)
+    log_skewed = rng.permutation(np.concatenate([np.linspace(-0.35, 0.0, 256), np.linspace(0.0, 2.0, 256)]))
+    samples = np.stack([np.exp(log_skewed), np.exp(rng.permutation(np.linspace(-0.01, 0.01, 512)))])
+    assert not _choice_too_easy(samples, largest=True)
+    assert _choice_too_easy(samples, largest=True, min_gap=STIFFNESS_GAP)
