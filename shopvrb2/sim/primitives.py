@@ -28,6 +28,7 @@ HOVER = 0.08  # m above an object's top where an empty hand waits
 CARRY_CLEARANCE = 0.04  # m between a carried object's bottom and the top of what it is moved over
 TRAVEL_MARGIN = 0.05  # m above the tallest obstacle while travelling
 LIFT_HEIGHT = 0.12  # m
+LIFT_SETTLE_STEPS = 20  # control steps the hand holds the top of a lift: it ends there, not sagging by the load
 RETREAT = 0.04  # m the hand backs off upwards after letting an object go
 RELEASE_GAP = 0.03  # m a side grasp opens by to let go
 CARRY_SPEED = 0.35  # m/s while carrying: a rim grasp holds a bowl by its edge
@@ -351,15 +352,22 @@ def open_gripper(sim: Simulation, action: Action) -> PrimitiveResult:
 
 
 def lift(sim: Simulation, action: Action) -> PrimitiveResult:
-    """Raise the hand by ``LIFT_HEIGHT``; with an object it must still be held at the top."""
+    """Raise the hand by ``LIFT_HEIGHT`` and settle there; with an object it must still be held at the top.
+
+    The hand settles for a fixed ``LIFT_SETTLE_STEPS`` with the integral term on, so it ends at the top
+    whatever it carries: ending while it still sagged by the load (the arm's controller does not know the
+    payload) let the held object's height tell its weight without ``weigh`` (tests/evaluator/test_leakage.py).
+    """
     held = sim.held_object()
     if held is None:
         return _fail("nothing_held")
     eef = sim.robot.eef_pose()[0]
     budget = _Budget(BUDGET["lift"])
-    # ends as soon as the hand is near the top (a via point): the next primitive waits for what it needs
     ok = _go(sim, (eef[0], eef[1], min(MAX_HEIGHT, eef[2] + LIFT_HEIGHT)), None, budget, via=True, end_speed=0.0,
              **CARRYING)
+    if ok:
+        sim.robot.settle(LIFT_SETTLE_STEPS)
+        budget.spend(LIFT_SETTLE_STEPS)
     if not _still_held(sim, held):
         return _fail("object_dropped", budget.used)
     return _ok(budget.used) if ok else _fail("timeout", budget.used)

@@ -219,6 +219,15 @@ class Robot:
         self._acceleration[:] = 0.0
         self._run(control_steps)
 
+    def settle(self, control_steps: int) -> None:
+        """Hold the last target for ``control_steps`` with the integral term on, so a carried load's sag is
+        taken out (a fixed duration: how long settling took would tell the load)."""
+        self._velocity[:] = 0.0
+        self._acceleration[:] = 0.0
+        for _ in range(control_steps):
+            self._integrate()
+            self._run(1)
+
     def _run(self, control_steps: int) -> None:
         for _ in range(control_steps):
             self.controller.step(self.data, self.target_position + self._integral, self.target_rotation,
