@@ -10,13 +10,17 @@ unloaded response, as a model learned on the public train split would give it). 
 the simulator's full-precision state finds the sag (the attack is real); on the protocol's observations it
 does no better than the appearance prior, which here (weights independent of appearance) is the mean.
 
-The held object's own pose is a physical weight cue that the protocol does not hide: it creeps down in
-the grasp (MuJoCo's soft contacts), sinks with the arm and shifts between the fingers, by amounts that
-grow with its weight, and its height after ``lift`` predicts the weight with about 0.7 of the prior's
-error. Hiding it (reporting a held object rigidly attached to the reported hand) was tried and withdrawn:
-the grasp offset really changes while carrying, so agents that align a carried object with its target
-looped (the docs' state agent fell from 199/200 to 957/1000). The cue needs the same lift as ``weigh``
-and is far too coarse to answer a query: the test bounds it there.
+The held object's own pose is a physical weight cue that the protocol does not hide. Of its two causes
+one is removed: the hand sagged under the load at the end of ``lift`` (the arm's controller does not know
+the payload), 1.5–2 mm over 40–600 g; ``lift`` now settles at the top for a fixed time with the integral
+term on. The other is physical and stays: an object grasped off its centre of mass (a bowl by its rim, a
+wine glass, a mug) pivots in the grasp as it leaves the table, by 5–35° that grow with its weight (grip
+force, torsional and rolling friction, contact stiffness and MuJoCo's noslip solver were tried and do
+not change it). Its tilt and height after ``lift`` predict the weight with 0.75–0.85 of the prior's error.
+Hiding it (reporting a held object rigidly attached to the reported hand) was tried and withdrawn: the
+grasp offset really changes while carrying, so agents that align a carried object with its target looped
+(the docs' state agent fell from 199/200 to 957/1000). The cue needs the same lift as ``weigh`` and is
+far too coarse to answer a query: the test bounds it there.
 """
 
 from __future__ import annotations
@@ -57,11 +61,18 @@ def _features(robot_before, robot_after, steps: list[int], sim_time: float) -> l
             robot_after.gripper_opening, *steps, sim_time]
 
 
+def _axis(quat) -> np.ndarray:
+    """The body z axis of a wxyz quaternion."""
+    w, x, y, z = quat
+    return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+
+
 def _held(before, after) -> list[float]:
     """The held object during ``lift``: its rise relative to the hand's (its slip in the grasp), its own
-    rise, and its height after it."""
+    rise, its height after it, and how far it tilted (degrees)."""
     rise = after[1].position[2] - before[1].position[2]
-    return [rise - (after[0].eef_position[2] - before[0].eef_position[2]), rise, after[1].position[2]]
+    tilt = np.degrees(np.arccos(np.clip(_axis(before[1].orientation) @ _axis(after[1].orientation), -1.0, 1.0)))
+    return [rise - (after[0].eef_position[2] - before[0].eef_position[2]), rise, after[1].position[2], tilt]
 
 
 def _centred(rows: list, column: int) -> tuple[np.ndarray, np.ndarray]:
@@ -132,12 +143,12 @@ def test_the_held_objects_true_pose_would_weigh_it(lifts):
     held, weights = _centred(lifts, 5)
     prior = loo_rmse(np.zeros((len(weights), 0)), weights, 1.0)
     assert min(loo_rmse(held[:, [k]], weights, 1.0) for k in range(held.shape[1])) < 0.8 * prior, \
-        "the slip and sag of a held object are the attack the protocol must hide"
+        "the slip and tilt of a held object are the attack the protocol must hide"
 
 
 def test_the_held_objects_pose_is_far_too_coarse_to_replace_weigh(lifts):
     held, weights = _centred(lifts, 4)
-    best = min(loo_rmse(held[:, columns], weights, ridge) for columns in ([0], [1], [2], [0, 1, 2]) for ridge in (1.0, 10.0))
+    best = min(loo_rmse(held[:, columns], weights, ridge) for columns in ([0], [1], [2], [3], [0, 1, 2, 3]) for ridge in (1.0, 10.0))
     worst_tolerance = max(weight_tolerance_g(w) for w in weights)
     assert best > 0.5 * loo_rmse(np.zeros((len(weights), 0)), weights, 1.0)
     assert best > 10 * worst_tolerance, "the held object's pose would answer weight queries without weigh"
