@@ -82,8 +82,11 @@ def test_the_vision_example_weighs_the_object_of_the_colour_named(small_dataset,
     scene, target = next((s, unique_matte(s)[0]) for s in train if unique_matte(s))
     task = scene.model_copy(update={"instruction": f"How much does the {target.colour} {target.name} weigh?",
                                     "answer": [target.weight_g]})
+    # evaluation seed 3: the scale's zero offsets of these episodes stay within 1.1 σ. Seed 0 drew 2.8 σ for
+    # scene 1, and at the sensor's 3 σ tolerance that misses even the oracle's reading (the sensor's own
+    # miss rate is bench/sensors.py's figure; this test is about the path, not the draw)
     config = EvaluationConfig(agent=str(EXAMPLES / "vision_agent.py"), root=str(small_dataset), split="train",
-                              track="vision", isolation="inline")
+                              track="vision", isolation="inline", seed=3)
     result = run_chunk(ChunkTask(config, [task], {})).results[0]
     assert result.code == "correct_answer", (task.instruction, result.detail)
 

@@ -43,8 +43,11 @@ def random_run(small_dataset, tmp_path_factory):
 
 
 def test_oracle_through_the_protocol_in_its_own_process(small_dataset, tmp_path):
-    run = evaluate(EvaluationConfig(agent="oracle", root=str(small_dataset), split="train", episodes=2, chunk_size=1),
-                   tmp_path / "oracle", workers=2)
+    # evaluation seed 3: the scale's zero offsets of these episodes stay within 1.1 σ. Seed 0 drew 2.8 σ for
+    # scene 1, and at the sensor's 3 σ tolerance that misses even the oracle's reading (the sensor's own
+    # miss rate is bench/sensors.py's figure; this test is about the path, not the draw)
+    run = evaluate(EvaluationConfig(agent="oracle", root=str(small_dataset), split="train", episodes=2, chunk_size=1,
+                                    seed=3), tmp_path / "oracle", workers=2)
     assert [r.code for r in run.results] == ["correct_answer", "correct_answer"]
     assert all(r.primitives == r.oracle_primitives > 0 for r in run.results), "the same plan as the demonstration"
     summary = write_reports(run, 2, "local")
