@@ -12,7 +12,8 @@ Run: ``.venv/bin/python bench/clier.py --data DIR [--checkpoint DIR] [--episodes
   features and the planner, replayed over val keyframes; and the program generator once per instruction.
   Medians over the calls.
 - ``closed_loop``: ``clier`` and ``oracle`` on the first N test episodes, one after the other in the same
-  run (same workers): success per family, outcome shares, wall time (stored as ``closed_loop_N``).
+  run (same workers): success per family, outcome shares, wall time (stored as ``closed_loop_DATANAME_N``;
+  ``--agents`` runs some of them, merged with the others' earlier figures on the same dataset).
 - ``training``: the training time and validation metrics written in the checkpoints' cards.
 """
 
@@ -96,13 +97,14 @@ def latency_figures(root: Path, folder: Path, limit: int = 300) -> dict:
             "instructions": len(per_instruction), "median_ms_per_instruction": 1e3 * statistics.median(per_instruction)}
 
 
-def closed_loop(root: Path, folder: Path, episodes: int, workers: int, out: Path) -> dict:
+def closed_loop(root: Path, folder: Path, episodes: int, workers: int, out: Path, agents: list[str],
+                command: str) -> dict:
+    """Figures per agent (each with the command that made it); the time ratio when both agents are there."""
     os.environ["SHOPVRB2_CLIER_CHECKPOINT"] = str(folder.resolve())
     figures = {}
-    for agent in ("clier", "oracle"):
+    for agent in agents:
         config = EvaluationConfig(agent=agent, root=str(root), split="test", episodes=episodes)
-        figures[agent] = closed_loop_figures(config, out / f"{agent}-{episodes}", workers)
-    figures["time_ratio_clier_to_oracle"] = figures["clier"]["seconds"] / figures["oracle"]["seconds"]
+        figures[agent] = {"command": command, **closed_loop_figures(config, out / f"{agent}-{episodes}", workers)}
     return figures
 
 
@@ -128,30 +130,43 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--parts", default="program,planner,latency,closed_loop")
+    parser.add_argument("--agents", default="clier,oracle", help="closed_loop: the agents, one after the other")
     parser.add_argument("--out", type=Path, default=Path("/tmp/clier-bench"))
     args = parser.parse_args()
-    path = RESULTS / "clier.json"
-    results = json.loads(path.read_text()) if path.exists() else {}
     parts = args.parts.split(",")
-    command = f"python bench/clier.py --data {args.data} --episodes {args.episodes} --workers {args.workers}"
+    checkpoint = "" if args.checkpoint == SHIPPED else f" --checkpoint {args.checkpoint}"
+    command = (f"python bench/clier.py --data {args.data}{checkpoint} --episodes {args.episodes} "
+               f"--workers {args.workers} --parts {args.parts}")
+    new: dict = {}
     if {"planner", "latency"} & set(parts):
-        results["command"] = command  # of the planner and latency figures
-    results["training"] = {m: {k: read_card(args.checkpoint / m)[k] for k in ("training_seconds", "val_metrics",
-                                                                              "parameters", "command")}
-                           for m in ("program", "planner")}
+        new["command"] = command  # of the planner and latency figures
+    new["training"] = {m: {k: read_card(args.checkpoint / m)[k] for k in ("training_seconds", "val_metrics",
+                                                                          "parameters", "command")}
+                       for m in ("program", "planner")}
     if "program" in parts:
-        results[f"program_{args.data.name}"] = {"command": command, **program_figures(args.data, args.checkpoint)}
+        new[f"program_{args.data.name}"] = {"command": command, **program_figures(args.data, args.checkpoint)}
     if "planner" in parts:
-        results["planner"] = planner_figures(args.data, args.checkpoint)
+        new["planner"] = planner_figures(args.data, args.checkpoint)
     if "latency" in parts:
-        results["latency"] = latency_figures(args.data, args.checkpoint)
+        new["latency"] = latency_figures(args.data, args.checkpoint)
+    key = f"closed_loop_{args.data.name}_{args.episodes}"  # agents run separately merge on the same data
     if "closed_loop" in parts:
-        results[f"closed_loop_{args.episodes}"] = {
-            "command": command, **closed_loop(args.data, args.checkpoint, args.episodes, args.workers, args.out)}
+        figures = closed_loop(args.data, args.checkpoint, args.episodes, args.workers, args.out,
+                              args.agents.split(","), f"{command} --agents {args.agents}")
+    path = RESULTS / "clier.json"  # read now, not at the start: another bench run may have written meanwhile
+    results = json.loads(path.read_text()) if path.exists() else {}
+    results.update(new)
+    if "closed_loop" in parts:
+        fingerprint = clier_data.fingerprint(args.data)
+        kept = results.get(key, {})
+        entry = {k: v for k, v in kept.items() if k in ("clier", "oracle") and kept.get("dataset_fingerprint") == fingerprint}
+        entry.update({"dataset_fingerprint": fingerprint, **figures})
+        if {"clier", "oracle"} <= set(entry):
+            entry["time_ratio_clier_to_oracle"] = entry["clier"]["seconds"] / entry["oracle"]["seconds"]
+        results[key] = entry
     RESULTS.mkdir(exist_ok=True)
     path.write_text(json.dumps(results, indent=2) + "\n")
-    print(json.dumps({k: v for k, v in results.items() if k != "training"}, indent=2)[:6000])
-
+    print(json.dumps({k: v for k, v in results.items() if k in new or k == key}, indent=2)[:6000])
 
 if __name__ == "__main__":
     main()

@@ -79,7 +79,7 @@ class ProgramReader:
         self.words, self.tokens = vocabularies(self.card)
 
     def tokens_for(self, instruction: str) -> list[str]:
-        ids = torch.tensor([self.words.encode(words(instruction))], dtype=torch.long)
+        ids = torch.tensor([self.words.encode(words(instruction, self.card["plurals"]))], dtype=torch.long)
         return self.tokens.decode(self.model.greedy(ids, self.tokens.index[START], self.tokens.index[END])[0])
 
     def __call__(self, instruction: str) -> list[ProgramNode] | None:

@@ -16,7 +16,7 @@ from safetensors.torch import load_file, save
 
 from shopvrb2.baselines.clier.features import ACTIONS, GOAL_FEATURES, OBJECT_FEATURES
 from shopvrb2.baselines.clier.models import ActionPlanner, ProgramGenerator
-from shopvrb2.baselines.clier.tokens import SPECIALS, Vocabulary
+from shopvrb2.baselines.clier.tokens import SPECIALS, TOKENISER, Vocabulary
 from shopvrb2.errors import InvalidInputError
 from shopvrb2.io.layout import atomic_write_bytes, atomic_write_text
 from shopvrb2.programs.program import nodes_from_strings
@@ -59,6 +59,9 @@ def _model_for(folder: Path, card: dict) -> torch.nn.Module:
     try:
         if card.get("module") == "program":
             tokens = card["program_tokens"]
+            _expect(folder, "instruction normaliser", card.get("tokeniser"), TOKENISER)
+            if not isinstance(card.get("plurals"), dict):
+                raise KeyError("plurals")
             _expect(folder, "special tokens", card["instruction_words"][:4] + tokens[:4], list(SPECIALS) * 2)
             try:
                 nodes_from_strings(tokens[len(SPECIALS):])

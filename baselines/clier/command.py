@@ -16,6 +16,7 @@ TRAIN_EXAMPLES = """
 
   shopvrb2 train clier --data shopvrb2-data/shop-vrb2 --out clier-ckpt     # both modules
   shopvrb2 train clier --data DIR --out clier-ckpt --module planner --seed 1
+  shopvrb2 train clier --data SHOP --data YCB --out clier-ckpt             # train/val of both datasets
   shopvrb2 evaluate clier --checkpoint clier-ckpt                          # evaluate the retrained one
 
 Rerun the same command after an interruption: training resumes where it stopped, to the same weights.
@@ -26,7 +27,9 @@ BATCH = {"program": 128, "planner": 256, "segmentation": 8, "attributes": 64}
 
 @train_app.command("clier", epilog=TRAIN_EXAMPLES)
 def clier(
-    data: Annotated[Path, typer.Option(help="Dataset folder written by 'shopvrb2 generate' (train and val splits with demonstrations).")],
+    data: Annotated[list[Path], typer.Option(help="Dataset folder written by 'shopvrb2 generate' (train and val splits with "
+                                             "demonstrations); repeat it to train program and planner on several "
+                                             "(e.g. SHOP-VRB2 and 'generate --dataset ycb-vrb --train-scenes N').")],
     out: Annotated[Path, typer.Option("--out", "-o", help="Checkpoint folder: OUT/program/ and OUT/planner/ (model.safetensors + card.json).")],
     module: Annotated[str, typer.Option(help="program, planner, segmentation, attributes or all (program and planner; "
                                         "the perception modules train on their own).")] = "all",
@@ -45,10 +48,14 @@ def clier(
         raise InvalidInputError(f"--module {module!r}: use program, planner, segmentation, attributes or all")
     if epochs is not None and epochs < 1 or threads < 1:
         raise InvalidInputError("--epochs and --threads must be >= 1")
+    if len(data) > 1 and set(modules) - {"program", "planner"}:
+        raise InvalidInputError("--data given more than once: only the program and planner modules train on several datasets")
+    first, *extra = data
     command = shlex.join(["shopvrb2", *sys.argv[1:]])
     for name in modules:
-        settings = TrainSettings(module=name, data=str(data), fingerprint=fingerprint(data), seed=seed,
-                                 epochs=epochs or EPOCHS[name], batch_size=BATCH[name], threads=threads)
+        settings = TrainSettings(module=name, data=str(first), fingerprint=fingerprint(first),
+                                 extra_data=tuple(map(str, extra)), extra_fingerprints=tuple(map(fingerprint, extra)),
+                                 seed=seed, epochs=epochs or EPOCHS[name], batch_size=BATCH[name], threads=threads)
         with _progress("steps") as progress:
             bar = progress.add_task(f"training clier {name}", total=None)
             card = train_module(settings, out, command,

@@ -149,6 +149,12 @@ class PlannerSamples:
         return len(self.action)
 
 
+def concatenate(parts: list[PlannerSamples]) -> PlannerSamples:
+    """The samples of several splits (or datasets), one after the other."""
+    return PlannerSamples(*(np.concatenate([getattr(p, f) for p in parts]) for f in ("goal", "objects", "mask", "action",
+                                                                                      "target")))
+
+
 def label_of(next_keyframe: Keyframe | None) -> tuple[str, int]:
     if next_keyframe is None:
         return "done", -1

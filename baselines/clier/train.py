@@ -3,7 +3,8 @@
 Each module trains for a fixed number of epochs on the train split and keeps the weights of the epoch with
 the best validation metrics (program: exact match of the greedy program, ties broken by the exact match on
 val instructions with words hidden and unknown words inserted; planner: next-action accuracy, target
-included). Every ``save_every`` steps and at the end of each epoch the full training state (weights,
+included). Val holds the val split's instructions and, as train does, one more per family for each val scene
+drawn from the templates. Every ``save_every`` steps and at the end of each epoch the full training state (weights,
 optimiser, position, best so far) is written atomically to ``OUT/MODULE/train-state.pt``; a rerun of the
 same command continues from there and ends with the same bytes as an uninterrupted run. Batches come from
 a per-epoch permutation seeded by (seed, epoch), and the weights are initialised from the seed alone.
@@ -27,7 +28,19 @@ from shopvrb2.baselines.clier import data as clier_data
 from shopvrb2.baselines.clier.checkpoint import write_module
 from shopvrb2.baselines.clier.features import ACTIONS, GOAL_FEATURES, OBJECT_FEATURES
 from shopvrb2.baselines.clier.models import ActionPlanner, ProgramGenerator
-from shopvrb2.baselines.clier.tokens import END, PAD, START, UNK, Vocabulary, words
+from shopvrb2.baselines.clier.tokens import (
+    END,
+    PAD,
+    PLURAL,
+    SPECIALS,
+    START,
+    TOKENISER,
+    UNK,
+    Vocabulary,
+    plural_map,
+    value_words,
+    words,
+)
 from shopvrb2.errors import OutputDirError
 from shopvrb2.io.layout import atomic_write_bytes
 from shopvrb2.io.manifest import read_manifest
@@ -42,6 +55,8 @@ class TrainSettings:
     module: str
     data: str
     fingerprint: str
+    extra_data: tuple[str, ...] = ()  # program, planner: more datasets whose train/val splits are added (YCB-VRB)
+    extra_fingerprints: tuple[str, ...] = ()
     seed: int = 0
     epochs: int = 30
     batch_size: int = 64
@@ -52,6 +67,8 @@ class TrainSettings:
     word_dropout: float = 0.15  # program: share of instruction words replaced by <UNK> in training
     unk_insertion: float = 0.3  # program: chance of inserting a run of 1-4 <UNK>s, twice per instruction
     word_deletion: float = 0.05  # program: share of instruction words deleted in training
+    frame_share: float = 0.5  # program: share of instructions whose frame words (no program value) are hidden ...
+    frame_dropout: float = 0.5  # ... each with this chance
 
 
 @dataclass
@@ -72,14 +89,20 @@ def _pad(rows: list[list[int]]) -> torch.Tensor:
 
 
 def corrupt(rows: list[list[int]], unk: int, generator: torch.Generator, dropout: float, insertion: float,
-            deletion: float) -> list[list[int]]:
+            deletion: float, frame_words: frozenset[int] = frozenset(), frame_share: float = 0.0,
+            frame_dropout: float = 0.0) -> list[list[int]]:
     """Instruction noise that stands in for unseen phrasings: each word is deleted with ``deletion`` or
     hidden as <UNK> with ``dropout``, and twice a run of 1-4 <UNK>s (words never seen) is inserted at a
-    random place with ``insertion``. Generic, so no held-out word or frame is needed to make it."""
+    random place with ``insertion``. In a ``frame_share`` of the instructions the words of ``frame_words``
+    (those that carry no program value) are hidden with ``frame_dropout`` instead, so the reader learns to
+    get the program from the values, their number and the words it still knows. Generic: no held-out frame
+    or word is needed to make it."""
     out = []
     for row in rows:
-        draws = torch.rand(len(row), 2, generator=generator)
-        ids = [unk if d < dropout else w for w, (x, d) in zip(row, draws.tolist(), strict=True) if x >= deletion]
+        frame = float(torch.rand(1, generator=generator)) < frame_share
+        draws = torch.rand(len(row), 2, generator=generator).tolist()
+        ids = [unk if d < (frame_dropout if frame and w in frame_words else dropout) else w
+               for w, (x, d) in zip(row, draws, strict=True) if x >= deletion]
         for _ in range(2):
             chance, length, at = torch.rand(3, generator=generator).tolist()
             if chance < insertion:
@@ -90,52 +113,66 @@ def corrupt(rows: list[list[int]], unk: int, generator: torch.Generator, dropout
 
 
 def program_accuracy(model: ProgramGenerator, word_vocab: Vocabulary, token_vocab: Vocabulary,
-                     pairs: list[tuple[str, list[str]]], batch_size: int = 256,
+                     pairs: list[tuple[str, list[str]]], plurals: dict[str, str], batch_size: int = 256,
                      noise: Callable[[list[list[int]]], list[list[int]]] | None = None) -> float:
     """Share of instructions whose greedy program equals the ground-truth program token for token
     (``noise``: applied to the encoded instructions first)."""
     right = 0
     for start in range(0, len(pairs), batch_size):
         chunk = pairs[start:start + batch_size]
-        encoded = [word_vocab.encode(words(text)) for text, _ in chunk]
+        encoded = [word_vocab.encode(words(text, plurals)) for text, _ in chunk]
         predicted = model.greedy(_pad(noise(encoded) if noise else encoded),
                                  token_vocab.index[START], token_vocab.index[END])
         right += sum(token_vocab.decode(p) == program for p, (_, program) in zip(predicted, chunk, strict=True))
     return right / max(1, len(pairs))
 
 
-def _program_setup(settings: TrainSettings) -> tuple[Callable[[], torch.nn.Module], Batches, dict]:
-    train = clier_data.program_pairs(settings.data, "train")
-    if settings.resample:
-        train += clier_data.resampled_pairs(settings.data, "train", settings.seed)
-    val = clier_data.program_pairs(settings.data, "val")
-    word_vocab = Vocabulary(w for text, _ in train for w in words(text))
-    token_vocab = Vocabulary(t for _, program in train for t in program)
-    sources = _pad([word_vocab.encode(words(text)) for text, _ in train])
-    targets = _pad([token_vocab.encode([START, *program, END]) for _, program in train])
+def _datasets(settings: TrainSettings) -> tuple[str, ...]:
+    return (settings.data, *settings.extra_data)
 
+
+def _program_pairs(settings: TrainSettings, split: str) -> list[tuple[str, list[str]]]:
+    pairs = []
+    for root in _datasets(settings):
+        pairs += clier_data.program_pairs(root, split)
+        if settings.resample:
+            pairs += clier_data.resampled_pairs(root, split, settings.seed)
+    return pairs
+
+
+def _program_setup(settings: TrainSettings) -> tuple[Callable[[], torch.nn.Module], Batches, dict]:
+    train, val = _program_pairs(settings, "train"), _program_pairs(settings, "val")
+    plurals = plural_map(text for text, _ in train)
+    tokenised = [(words(text, plurals), program) for text, program in train]
+    carriers = value_words(tokenised) | {PLURAL}
+    word_vocab = Vocabulary(w for text, _ in tokenised for w in text)
+    token_vocab = Vocabulary(t for _, program in train for t in program)
+    sources = _pad([word_vocab.encode(text) for text, _ in tokenised])
+    targets = _pad([token_vocab.encode([START, *program, END]) for _, program in train])
     unk = word_vocab.index[UNK]
+    frame_words = frozenset(i for i, w in enumerate(word_vocab.tokens) if w not in carriers and w not in SPECIALS)
 
     def loss(model, batch):
         src, tgt = batch
-        if settings.word_dropout or settings.unk_insertion or settings.word_deletion:  # unknown words in new phrasings
+        if settings.word_dropout or settings.unk_insertion or settings.word_deletion or settings.frame_share:
             generator = torch.Generator().manual_seed(int(src.sum()) * 7919 + settings.seed)
             rows = [[w for w in row if w] for row in src.tolist()]
             src = _pad(corrupt(rows, unk, generator, settings.word_dropout, settings.unk_insertion,
-                               settings.word_deletion))
+                               settings.word_deletion, frame_words, settings.frame_share, settings.frame_dropout))
         logits = model(src, tgt)
         return F.cross_entropy(logits.reshape(-1, logits.shape[-1]), tgt[:, 1:].reshape(-1),
                                ignore_index=token_vocab.index[PAD])
 
     def validate(model):
         generator = torch.Generator().manual_seed(12345)
-        return {"val_exact_match": program_accuracy(model, word_vocab, token_vocab, val),
+        return {"val_exact_match": program_accuracy(model, word_vocab, token_vocab, val, plurals),
                 "val_noisy_exact_match": program_accuracy(
-                    model, word_vocab, token_vocab, val,
+                    model, word_vocab, token_vocab, val, plurals,
                     noise=lambda rows: corrupt(rows, unk, generator, 0.15, 0.5, 0.05)),
-                "train_exact_match": program_accuracy(model, word_vocab, token_vocab, train[:200])}
+                "train_exact_match": program_accuracy(model, word_vocab, token_vocab, train[:200], plurals)}
 
-    card = {"instruction_words": word_vocab.tokens, "program_tokens": token_vocab.tokens,
+    card = {"tokeniser": TOKENISER, "plurals": plurals, "value_words": sorted(carriers),
+            "instruction_words": word_vocab.tokens, "program_tokens": token_vocab.tokens,
             "train_examples": len(train), "val_examples": len(val)}
     return (lambda: ProgramGenerator(len(word_vocab), len(token_vocab)),
             Batches((sources, targets), loss, validate, ("val_exact_match", "val_noisy_exact_match")), card)
@@ -154,8 +191,8 @@ def planner_accuracy(model: ActionPlanner, samples: clier_data.PlannerSamples) -
 
 
 def _planner_setup(settings: TrainSettings) -> tuple[Callable[[], torch.nn.Module], Batches, dict]:
-    train = clier_data.planner_samples(settings.data, "train")
-    val = clier_data.planner_samples(settings.data, "val")
+    train = clier_data.concatenate([clier_data.planner_samples(root, "train") for root in _datasets(settings)])
+    val = clier_data.concatenate([clier_data.planner_samples(root, "val") for root in _datasets(settings)])
     tensors = tuple(torch.from_numpy(a) for a in (train.goal, train.objects, train.mask, train.action, train.target))
 
     def loss(model, batch):
@@ -184,6 +221,12 @@ def _save_state(path: Path, state: dict) -> None:
     buffer = io.BytesIO()
     torch.save(state, buffer)
     atomic_write_bytes(path, buffer.getvalue())
+
+
+def _dataset_entry(root: str, fingerprint: str) -> dict:
+    manifest = read_manifest(Path(root))
+    return {"dataset": manifest.dataset, "data_seed": manifest.seed, "dataset_fingerprint": fingerprint,
+            "dataset_counts": manifest.counts}
 
 
 def train_module(settings: TrainSettings, out: Path, command: str = "", *,
@@ -252,9 +295,12 @@ def train_module(settings: TrainSettings, out: Path, command: str = "", *,
     manifest = read_manifest(Path(settings.data))
     card = {"module": settings.module, "command": command, "data_seed": manifest.seed, "dataset": manifest.dataset,
             "dataset_fingerprint": settings.fingerprint, "dataset_counts": manifest.counts,
+            "extra_datasets": [_dataset_entry(root, print_) for root, print_ in
+                               zip(settings.extra_data, settings.extra_fingerprints, strict=True)],
             "training_seconds": round(state["seconds"] + time.perf_counter() - started, 1),
             "selected_epoch": state["best_epoch"], "val_metrics": state["best"], "history": state["history"],
-            "settings": {k: v for k, v in asdict(settings).items() if k not in ("data", "fingerprint")},
+            "settings": {k: v for k, v in asdict(settings).items()
+                         if k not in ("data", "fingerprint", "extra_data", "extra_fingerprints")},
             "parameters": sum(p.numel() for p in model.parameters()), "shopvrb2_version": __version__,
             "torch_version": torch.__version__, **card_extra}
     write_module(folder, model, card)

@@ -80,6 +80,37 @@ def test_a_card_that_does_not_match_the_code_is_refused(small_dataset, tmp_path,
         load_module(tmp_path / "planner", "planner")
 
 
+def test_the_normaliser_splits_plurals_learned_from_the_training_texts():
+    from shopvrb2.baselines.clier.tokens import PLURAL, plural_map, value_words, words
+
+    plurals = plural_map(["Weigh the mugs.", "Pick up the mug", "Stack the glasses", "the glass thermos"])
+    assert plurals == {"mugs": "mug", "glasses": "glass"}  # 'thermos' stays: its singular was never seen
+    assert words("Weigh the Mugs, and the thermos!", plurals) == ["weigh", "the", "mug", PLURAL, "and", "the", "thermos"]
+    pairs = [(words(t, plurals), p) for t, p in [("lift the red mug", ["filter_colour[red]", "pick_up"]),
+                                                 ("lift the blue mug", ["filter_colour[blue]", "pick_up"])] * 5]
+    assert value_words(pairs) == {"red", "blue"}  # 'lift', 'the', 'mug' carry no value of these programs
+
+
+def test_a_program_card_of_another_normaliser_is_refused(small_dataset, tmp_path):
+    train_module(_settings(small_dataset, "program", epochs=1), tmp_path)
+    path = tmp_path / "program" / "card.json"
+    card = json.loads(path.read_text())
+    assert card["tokeniser"] and isinstance(card["plurals"], dict) and card["extra_datasets"] == []
+    path.write_text(json.dumps({**card, "tokeniser": "words-v1"}))
+    with pytest.raises(CheckpointError, match="instruction normaliser"):
+        load_module(tmp_path / "program", "program")
+
+
+def test_the_program_trains_on_several_datasets(small_dataset, tmp_path):
+    one = train_module(_settings(small_dataset, "program", epochs=1), tmp_path / "one")
+    fingerprint = clier_data.fingerprint(small_dataset)
+    two = train_module(_settings(small_dataset, "program", epochs=1, extra_data=(str(small_dataset),),
+                                 extra_fingerprints=(fingerprint,)), tmp_path / "two")
+    assert two["train_examples"] == 2 * one["train_examples"] and two["val_examples"] == 2 * one["val_examples"]
+    assert two["extra_datasets"] == [{"dataset": "shop-vrb2", "data_seed": 7, "dataset_fingerprint": fingerprint,
+                                      "dataset_counts": two["dataset_counts"]}]
+
+
 def test_cli_refuses_a_bad_checkpoint_in_one_line(small_dataset, tmp_path):
     (tmp_path / "ckpt" / "planner").mkdir(parents=True)
     proc = subprocess.run([*CLI, "evaluate", "clier", "--data", str(small_dataset), "--checkpoint", str(tmp_path / "ckpt"),
