@@ -67,7 +67,7 @@ class TrainSettings:
     word_dropout: float = 0.15  # program: share of instruction words replaced by <UNK> in training
     unk_insertion: float = 0.3  # program: chance of inserting a run of 1-4 <UNK>s, twice per instruction
     word_deletion: float = 0.05  # program: share of instruction words deleted in training
-    frame_share: float = 0.5  # program: share of instructions whose frame words (no program value) are hidden ...
+    frame_share: float = 0.25  # program: share of instructions whose frame words (no program value) are hidden ...
     frame_dropout: float = 0.5  # ... each with this chance
 
 
