@@ -28,6 +28,12 @@ _FILTERS = {f"filter_{a}": a for a in ATTRIBUTES}
 
 
 @cache
+def _templates() -> tuple:
+    """The families' templates, read once (every re-wording needs its family's)."""
+    return builtin_templates(("stiffness",))
+
+
+@cache
 def heldout_phrasings(path: str | None = None) -> dict:
     """The held-out frames (by family) and synonyms (by attribute and value)."""
     file = Path(path) if path else Path(str(resources.files("shopvrb2.templates"))) / HELDOUT_PATH
@@ -40,7 +46,7 @@ def heldout_phrasings(path: str | None = None) -> dict:
 def slots_from_program(family: str, program: list[ProgramNode]) -> dict[str, tuple]:
     """The template slots of a family read back from a ground-truth program: an object slot gives its
     descriptor ((attribute, value), ...), a value slot its value."""
-    template = next((t for t in builtin_templates(("stiffness",)) if t.family == family), None)
+    template = next((t for t in _templates() if t.family == family), None)
     if template is None:
         raise TemplateError(f"no template for family {family!r}")
     slots: dict[str, tuple] = {}
@@ -80,7 +86,7 @@ def rephrase(family: str, program: list[ProgramNode], seed: int, index: int, pat
     canonical value words (held-out frames only)."""
     data = heldout_phrasings(path)
     rng = np.random.default_rng(np.random.SeedSequence([seed, index]))
-    template = next(t for t in builtin_templates(("stiffness",)) if t.family == family)
+    template = next(t for t in _templates() if t.family == family)
     frames = data["texts"].get(family)
     if not frames:
         raise TemplateError(f"held-out phrasings have no frames for family {family!r}")
