@@ -16,7 +16,7 @@ TRAIN_EXAMPLES = """
 
   shopvrb2 train clier --data shopvrb2-data/shop-vrb2 --out clier-ckpt     # both modules
   shopvrb2 train clier --data DIR --out clier-ckpt --module planner --seed 1
-  shopvrb2 train clier --data SHOP --data YCB --out clier-ckpt             # train/val of both datasets
+  shopvrb2 train clier --data SHOP --data YCB --out clier-ckpt             # both datasets
   shopvrb2 evaluate clier --checkpoint clier-ckpt                          # evaluate the retrained one
 
 Rerun the same command after an interruption: training resumes where it stopped, to the same weights.
@@ -27,7 +27,7 @@ BATCH = {"program": 128, "planner": 256, "segmentation": 8, "attributes": 64}
 
 @train_app.command("clier", epilog=TRAIN_EXAMPLES)
 def clier(
-    data: Annotated[list[Path], typer.Option(help="Dataset folder written by 'shopvrb2 generate' (train and val splits with "
+    data: Annotated[list[Path], typer.Option(metavar="DIR", help="Dataset folder written by 'shopvrb2 generate' (train and val splits with "
                                              "demonstrations); repeat it to train program and planner on several "
                                              "(e.g. SHOP-VRB2 and 'generate --dataset ycb-vrb --train-scenes N').")],
     out: Annotated[Path, typer.Option("--out", "-o", help="Checkpoint folder: OUT/program/ and OUT/planner/ (model.safetensors + card.json).")],
