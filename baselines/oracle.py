@@ -107,6 +107,6 @@ class OracleAgent:
         if result.status == Status.ANSWER:
             return answer(*result.answer)
         action = oracle.next_action(ObservedScene(observation), result)
-        if action is None:
-            return done()
+        if action is None:  # a composed task answers its query once the goal holds
+            return answer(*result.answer) if result.answer else done()
         return primitive(action.primitive, action.target, action.side)

@@ -49,7 +49,7 @@ class ExitCode(str, Enum):
 
 CODE_INFO: dict[ExitCode, CodeInfo] = {
     ExitCode.CORRECT_ANSWER: CodeInfo("CORRECT_ANSWER", "Correct answer", "answered a query within the tolerance"),
-    ExitCode.TASK_SUCCESS: CodeInfo("SUCCESSFUL_TASK", "Task success", "said done with the goal holding on the ground-truth state"),
+    ExitCode.TASK_SUCCESS: CodeInfo("SUCCESSFUL_TASK", "Task success", "said done with the goal holding on the ground-truth state (a composed task: answered too)"),
     ExitCode.INCORRECT_ANSWER: CodeInfo("INCORRECT_ANSWER", "Task failure", "answered outside the tolerance, or said done on a query"),
     ExitCode.TASK_FAILURE: CodeInfo("TASK_FAILURE", "Task failure", "said done (or answered) with the goal not holding"),
     ExitCode.EXECUTION_ERROR: CodeInfo("EXECUTION_ERROR", "Execution error", "a primitive did not finish within its step budget"),
@@ -69,3 +69,5 @@ CODE_INFO: dict[ExitCode, CodeInfo] = {
 GIVE_UP_CODES = {c.value: c for c in (ExitCode.PROGRAM_ERROR, ExitCode.RECOGNITION_ERROR, ExitCode.OUTPUT_ERROR,
                                       ExitCode.SCENE_INCONSISTENT)}
 CATEGORIES = tuple(dict.fromkeys(info.category for info in CODE_INFO.values()))
+#: the detail of a composed task (level 6) answered within the tolerance while its goal does not hold
+COMPOSED_FAILURE = "answered, but the goal does not hold"

@@ -14,7 +14,7 @@ import pyarrow.parquet as pq
 from rich.console import Console
 from rich.table import Table
 
-from shopvrb2.evaluator.codes import GIVE_UP_CODES, ExitCode
+from shopvrb2.evaluator.codes import COMPOSED_FAILURE, GIVE_UP_CODES, ExitCode
 from shopvrb2.records import EpisodeResult
 
 #: codes that end an episode in the agent itself, before the simulator judged anything
@@ -39,7 +39,9 @@ def visible_reason(result: EpisodeResult) -> str:
             return "said done on a query without answering"
         return f"answer outside the tolerance: answered {', '.join(f'{v:g}' for v in result.answer)}"
     if result.code == ExitCode.TASK_FAILURE.value:
-        return "answered an action task" if result.answer else "said done but the goal does not hold"
+        if result.answer:
+            return COMPOSED_FAILURE if result.detail.startswith(COMPOSED_FAILURE) else "answered an action task"
+        return "said done but the goal does not hold"
     if result.code in _GAVE_UP:
         return "the agent gave up"
     return result.detail.splitlines()[0] if result.detail else result.code

@@ -18,7 +18,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from shopvrb2.evaluator.codes import GIVE_UP_CODES, ExitCode
+from shopvrb2.evaluator.codes import COMPOSED_FAILURE, GIVE_UP_CODES, ExitCode
 from shopvrb2.evaluator.disturb import Disturbance
 from shopvrb2.evaluator.grants import granted_truth
 from shopvrb2.evaluator.protocol import MalformedAction, parse_action
@@ -246,19 +246,23 @@ def _bad_target(sim: Simulation, action: AgentAction) -> str:
 
 def _finish(scene: Scene, action: AgentAction, sim: Simulation, track: str) -> tuple[ExitCode, str]:
     """The code of a terminal action (answer, done, give up) on the ground-truth state. On the vision track
-    an agent is never told the objects' indices, so several values are compared in ascending order."""
-    query = not scene.goal
+    an agent is never told the objects' indices, so several values are compared in ascending order. A
+    composed task (a measurement, then an action: level 6) ends with the answer, given once its goal holds."""
+    query, composed = not scene.goal, bool(scene.goal and scene.answer)
     if action.kind == "give_up":
         return GIVE_UP_CODES[action.reason], "the agent gave up"
     if action.kind == "answer":
-        if not query:
+        if not query and not composed:
             return ExitCode.TASK_FAILURE, "answered an action task"
         values, truth = list(action.values), list(scene.answer)
         if track == "vision":
             values, truth = sorted(values), sorted(truth)
         ok = answer_correct(values, truth, answer_quantity(scene.program))
+        if composed and ok:  # a measurement, then an action: the answer counts with the goal holding
+            achieved = goal_achieved(sim, scene.goal, list(scene.target))
+            return (ExitCode.TASK_SUCCESS, "answered") if achieved else (ExitCode.TASK_FAILURE, COMPOSED_FAILURE)
         return (ExitCode.CORRECT_ANSWER if ok else ExitCode.INCORRECT_ANSWER), "answered"  # no truth in results
-    if query:
+    if query or composed:
         return ExitCode.INCORRECT_ANSWER, "said done on a query without answering"
     ok = goal_achieved(sim, scene.goal, list(scene.target))
     return (ExitCode.TASK_SUCCESS if ok else ExitCode.TASK_FAILURE), "said done"

@@ -112,6 +112,14 @@ class GenerateConfig(BaseModel):
             if missing:
                 raise ValueError(f"level heldout_phrasings has no held-out frames for {', '.join(missing)} "
                                  "(templates/heldout/phrasings.yaml); leave the level or the family out")
+        from shopvrb2.generators.levels import resolve_levels
+        from shopvrb2.generators.templates import resolve_families
+
+        for level in resolve_levels(",".join(self.levels)):
+            if level.kind == "compositions" and not level.templates(resolve_families(self.families)):
+                pairs = ", ".join(f"{a}+{b}" for a, b in level.compositions)
+                raise ValueError(f"level {level.name} composes two generated families ({pairs}); with families "
+                                 f"{self.families!r} it has none: add both families of a pair or leave the level out")
         return self
 
     @field_validator("dataset")

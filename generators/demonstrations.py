@@ -101,6 +101,15 @@ def _keyframe(sim: Simulation, scene: Scene, step: int, action: Action, result: 
                     robot_mask=robot, sim_time=round(sim.sim_time, 4))
 
 
+def _goal_outcome(sim: Simulation, scene: Scene, result) -> str:
+    """How an action episode ends when the oracle is done: the goal checked, and a composed task's answer."""
+    if result.status != Status.GOAL or not goal_achieved(sim, result.goal, result.target):
+        return "task_failure"
+    if scene.answer and not answer_correct(result.answer, scene.answer, answer_quantity(scene.program)):
+        return "incorrect_answer"
+    return "task_success"
+
+
 def demonstrate(sim: Simulation, scene: Scene, seed: int, camera: KeyframeCamera | None = None,
                 max_primitives: int = MAX_PRIMITIVES) -> Demonstration:
     """Run the oracle on ``scene`` (which must carry its ground-truth program) from its initial state."""
@@ -122,8 +131,7 @@ def demonstrate(sim: Simulation, scene: Scene, seed: int, camera: KeyframeCamera
             break
         action = oracle.next_action(sim, result)
         if action is None:
-            ok = result.status == Status.GOAL and goal_achieved(sim, result.goal, result.target)
-            demo.outcome = "task_success" if ok else "task_failure"
+            demo.outcome = _goal_outcome(sim, scene, result)
             break
         plan = f"{action}|{sim.held_object()}"
         if last_plans.count(plan) >= 2:

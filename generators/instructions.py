@@ -120,7 +120,7 @@ def valid_bindings(template: Template, graph: list[GraphObject], priors: list | 
     return found
 
 
-def _slots(template: Template, binding: dict, rng: np.random.Generator) -> dict[str, str]:
+def fill_slots(template: Template, binding: dict, rng: np.random.Generator) -> dict[str, str]:
     slots = {}
     for param, kind in template.params.items():
         if kind == "object":
@@ -142,7 +142,7 @@ def generate_instruction(template: Template, graph: list[GraphObject], rng: np.r
     binding, result = candidates[int(rng.integers(len(candidates)))]
     for _ in range(20):
         variant = int(rng.integers(len(template.texts)))
-        text = realise(template.texts[variant], _slots(template, binding, rng), rng)
+        text = realise(template.texts[variant], fill_slots(template, binding, rng), rng)
         if MIN_WORDS <= word_count(text) <= MAX_WORDS:
             return Instruction(text, template.family, f"{template.family}#{variant}", result.nodes,
                                result.answer, result.goal, result.target)

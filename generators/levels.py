@@ -1,5 +1,6 @@
 """Generalisation levels: extra test splits, each defined in ``templates/heldout/levels.yaml``, that hold
-something out of every other split (attribute combinations, phrasings) or change the scenes (clutter).
+something out of every other split (attribute combinations, phrasings) or change the scenes (clutter) or
+the tasks (compositions of two families, generators/compositions.py).
 
 A level is a private test split named after it. :func:`policy_for` says how a split's object sets are
 drawn when levels are generated: the held-out combinations are redrawn in every split but their own level,
@@ -8,6 +9,7 @@ whose scenes must hold one that the task refers to.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from functools import cache
 from importlib import resources
@@ -19,7 +21,9 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from shopvrb2.catalog import PALETTE, PALETTE_COLOUR, ObjectSpec, get_object_set
 from shopvrb2.errors import InvalidInputError, TemplateError
+from shopvrb2.generators.compositions import ComposedTemplate
 from shopvrb2.generators.config import SceneSettings
+from shopvrb2.generators.templates import Template, builtin_templates
 from shopvrb2.io.manifest import LevelEntry
 from shopvrb2.records import Scene
 
@@ -42,12 +46,14 @@ class Level(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
     name: str = Field(pattern=r"^[a-z][a-z0-9_]*$")
     number: int = Field(ge=1)
-    kind: Literal["placements", "combinations", "phrasings", "instances", "clutter"]
+    kind: Literal["placements", "combinations", "phrasings", "instances", "clutter", "compositions"]
     title: str
     held_out: str
     scene: dict = {}  # SceneSettings overrides
     combinations: tuple[Combination, ...] = ()
     object_set: str = ""  # the catalog its scenes draw from ('' = the dataset's): held-out instances live only there
+    compositions: tuple[tuple[str, str], ...] = ()  # (measuring family, action family) pairs of a compositions level
+    frames: tuple[str, ...] = ()  # how a composition joins its parts' wordings: '{first}, then {then}.'
 
     def instances(self) -> frozenset[str]:
         """Model keys of this level's object set that the dataset's own catalog lacks (its held-out instances)."""
@@ -58,6 +64,15 @@ class Level(BaseModel):
     def settings(self, base: SceneSettings) -> SceneSettings:
         """The scene settings of this level's split: ``base`` with the level's overrides."""
         return SceneSettings.model_validate({**base.model_dump(), **self.scene})
+
+    def templates(self, available: tuple[Template, ...]) -> tuple[Template | ComposedTemplate, ...]:
+        """The task families of this level's split: its compositions whose two families are ``available``
+        (a compositions level), else ``available`` itself."""
+        if self.kind != "compositions":
+            return available
+        known = {t.family: t for t in available}
+        return tuple(ComposedTemplate(known[a], known[b], self.frames) for a, b in self.compositions
+                     if a in known and b in known)
 
     def combos(self) -> frozenset[Combo]:
         return frozenset((c.name, c.material, colour) for c in self.combinations for colour in c.colours)
@@ -85,6 +100,21 @@ def _check_combinations(level: Level, where: str) -> None:
                                     "appearance of a catalog model, which would vanish from train")
 
 
+def _check_compositions(level: Level, where: str) -> None:
+    tasks = {t.family: t.task for t in builtin_templates(("stiffness",))}
+    if (level.kind == "compositions") != bool(level.compositions):
+        raise TemplateError(f"{where}: level {level.name!r}: compositions go with kind compositions, and it needs some")
+    for first, then in level.compositions:
+        if not tasks.get(first, "").startswith("measure") or tasks.get(then, "measure").startswith("measure"):
+            raise TemplateError(f"{where}: level {level.name!r}: composition ({first}, {then}) must be a measuring "
+                                "family, then an action family")
+    for frame in level.frames:
+        if sorted(re.findall(r"\{(\w*)\}", frame)) != ["first", "then"]:
+            raise TemplateError(f"{where}: level {level.name!r}: frame {frame!r} needs {{first}} and {{then}} once each")
+    if level.compositions and not level.frames:
+        raise TemplateError(f"{where}: level {level.name!r}: compositions need frames")
+
+
 @cache
 def load_levels(path: str | None = None) -> tuple[Level, ...]:
     """The levels of the data file (default: the shipped ``templates/heldout/levels.yaml``), in number order."""
@@ -102,6 +132,7 @@ def load_levels(path: str | None = None) -> tuple[Level, ...]:
         raise TemplateError(f"{file}: level names must be unique and not train/val/test, got {names}")
     for level in levels:
         _check_combinations(level, str(file))
+        _check_compositions(level, str(file))
     return tuple(sorted(levels, key=lambda level: level.number))
 
 

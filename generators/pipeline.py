@@ -119,9 +119,12 @@ def split_counts(total: int, ratios: tuple[float, float, float]) -> dict[str, in
 
 
 def all_counts(config: GenerateConfig) -> dict[str, int]:
-    """Scenes per split: the i.i.d. splits by ratio, then ``level_episodes`` per family for each level."""
-    per_level = config.level_episodes * len(resolve_families(config.families))
-    return {**split_counts(config.scenes, config.split_ratios), **dict.fromkeys(config.levels, per_level)}
+    """Scenes per split: the i.i.d. splits by ratio, then ``level_episodes`` per family for each level (a
+    compositions level: per composition of the generated families)."""
+    families = resolve_families(config.families)
+    return {**split_counts(config.scenes, config.split_ratios),
+            **{level.name: config.level_episodes * len(level.templates(families))
+               for level in resolve_levels(",".join(config.levels))}}
 
 
 def plan(config: GenerateConfig, out: Path, secret: bytes | None = None) -> list[ShardTask]:
@@ -198,12 +201,13 @@ def make_shard(task: ShardTask) -> ShardResult:
     """
     t0 = time.perf_counter()
     generator = _generator(_object_set(task), _settings(task))
-    templates = resolve_families(task.config.families)
     levels = resolve_levels(",".join(task.config.levels))
+    level = level_of(task.split, levels)
+    templates = resolve_families(task.config.families)
+    templates = level.templates(templates) if level is not None else templates
     policy = policy_for(task.split, levels)
     scenes = [generator.make(i, task.scene_seed, task.split, templates[(i - task.split_start) % len(templates)], policy)
               for i in range(task.start, task.stop)]
-    level = level_of(task.split, levels)
     if level is not None and level.kind == "phrasings":
         scenes = [reword(s, task.scene_seed) for s in scenes]
     outcomes = _write_demonstrations(task, scenes) if task.sequence_path is not None else []

@@ -17,6 +17,7 @@ from pycocotools import mask as mask_utils
 from shopvrb2.catalog import rgba
 from shopvrb2.errors import PlacementError
 from shopvrb2.generators.balance import prior_of
+from shopvrb2.generators.compositions import ComposedTemplate, can_pose, compose_instruction
 from shopvrb2.generators.config import SceneSettings
 from shopvrb2.generators.instructions import Instruction, generate_instruction, valid_bindings
 from shopvrb2.generators.levels import SamplingPolicy
@@ -82,7 +83,7 @@ class SceneGenerator:
 
     # -- the pipeline -----------------------------------------------------------------------------
 
-    def make(self, index: int, seed: int, split: str, template: Template | None = None,
+    def make(self, index: int, seed: int, split: str, template: Template | ComposedTemplate | None = None,
              policy: SamplingPolicy | None = None) -> Scene:
         """Generate scene ``index``, posing ``template``'s task on it when one is given; ``policy`` (a
         generalisation level's, generators/levels.py) refuses or requires some attribute combinations.
@@ -114,7 +115,7 @@ class SceneGenerator:
                 settled = [replace(o, y=float(object_pose(self.world, self.data, d.slot)[0][1]))
                            for o, d in zip(_graph_of(draws), draws, strict=True)]
                 keep = (lambda r, d=draws: policy.keeps(r, d)) if policy else None
-                instruction = generate_instruction(template, settled, rng, self._priors(draws), keep)
+                instruction = _instruct(template, settled, rng, self._priors(draws), keep)
                 if instruction is None:  # a table-part family that the settled layout cannot pose
                     draws, resamples = None, resamples + 1
                     continue
@@ -126,7 +127,7 @@ class SceneGenerator:
             "Fixes: 1. widen --x-range/--y-range; 2. lower --margin or --min-weight-gap; 3. raise max_attempts"
         )
 
-    def _draw_objects(self, count: int, template: Template | None, rng: np.random.Generator,
+    def _draw_objects(self, count: int, template: Template | ComposedTemplate | None, rng: np.random.Generator,
                       policy: SamplingPolicy | None = None):
         """An object set (with weights) on which ``template`` can be posed, and how many sets were rejected.
 
@@ -141,7 +142,7 @@ class SceneGenerator:
             if draws is None:
                 continue
             keep = (lambda r, d=draws: policy.keeps(r, d)) if policy else None
-            if template is None or template.uses_table_part or valid_bindings(template, _graph_of(draws), self._priors(draws), keep):
+            if template is None or template.uses_table_part or _poses(template, _graph_of(draws), self._priors(draws), keep):
                 return draws, rejected
         what = f"family {template.family!r} could not be posed on" if template else "no admissible weights for"
         raise PlacementError(
@@ -243,6 +244,20 @@ class SceneGenerator:
             image=EncodedImage(bytes=encode_png(rgb, s.png_compression), path=f"{scene_id}.png"),
             depth=EncodedImage(bytes=encode_png(depth_mm, s.png_compression), path=f"{scene_id}_depth.png"),
         )
+
+
+def _poses(template: Template | ComposedTemplate, graph: list[GraphObject], priors, keep) -> bool:
+    """Whether ``template`` (a family or a composition of two) can be posed on ``graph``."""
+    if isinstance(template, ComposedTemplate):
+        return can_pose(template, graph, priors, keep)
+    return bool(valid_bindings(template, graph, priors, keep))
+
+
+def _instruct(template: Template | ComposedTemplate, graph: list[GraphObject], rng: np.random.Generator, priors,
+              keep) -> Instruction | None:
+    if isinstance(template, ComposedTemplate):
+        return compose_instruction(template, graph, rng, priors, keep)
+    return generate_instruction(template, graph, rng, priors, keep)
 
 
 def _graph_of(draws: list[ObjectDraw]) -> list[GraphObject]:

@@ -3,6 +3,8 @@
 It returns the answer, the next sub-goal (measure the weight or stiffness of one object whose value is
 missing), the final action goal, or a failure with its reason. With every property known it reproduces the
 ground-truth output of every node; the generator, the oracle and the evaluator all use this one function.
+A composed program (queries, then at most one action, as its last part) has the action's goal and the
+queries' answer together.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from enum import Enum
 
-from shopvrb2.programs.program import FUNCTIONS, ProgramNode
+from shopvrb2.programs.program import FUNCTIONS, TERMINALS, ProgramNode
 from shopvrb2.records import Scene
 
 
@@ -96,6 +98,8 @@ def _run_node(node: ProgramNode, k: int, graph: list[GraphObject], done: list[Pr
     allowed = FUNCTIONS[t]
     if allowed not in (None, ("*",)) and v not in allowed:
         raise _fail(f"node {k}: bad argument {t}[{v}]")
+    if k > 0 and done[k - 1].type in TERMINALS and t != "scene":
+        raise _fail(f"node {k}: {t} after {done[k - 1].type}; a new part starts with scene")
     if t == "scene":
         return replace_output(node, list(range(len(graph))))
     if t == "stack":
@@ -151,12 +155,16 @@ def execute(program: list[ProgramNode], graph: list[GraphObject]) -> ExecutionRe
     if not done:
         return ExecutionResult(Status.FAILURE, done, reason="empty program")
     last = done[-1]
-    if last.type in ("query_weight", "query_stiffness"):
-        return ExecutionResult(Status.ANSWER, done, answer=list(last.values))
-    if last.type in ("pick_up", "move_to", "stack"):
-        goal = f"{last.type}[{last.value}]" if last.value else last.type
-        return ExecutionResult(Status.GOAL, done, goal=goal, target=list(last.output))
-    return ExecutionResult(Status.FAILURE, done, reason=f"program ends with {last.type}, not a query or an action")
+    if last.type not in TERMINALS:
+        return ExecutionResult(Status.FAILURE, done, reason=f"program ends with {last.type}, not a query or an action")
+    ends = [k for k, node in enumerate(done) if node.type in TERMINALS]
+    answer = [v for k in ends if done[k].type.startswith("query_") for v in done[k].values]
+    if any(not done[k].type.startswith("query_") for k in ends[:-1]):
+        return ExecutionResult(Status.FAILURE, done, reason="only the last part of a program may be an action")
+    if last.type.startswith("query_"):
+        return ExecutionResult(Status.ANSWER, done, answer=answer)
+    goal = f"{last.type}[{last.value}]" if last.value else last.type
+    return ExecutionResult(Status.GOAL, done, goal=goal, target=list(last.output), answer=answer)
 
 
 def with_measurement(graph: list[GraphObject], index: int, **values) -> list[GraphObject]:

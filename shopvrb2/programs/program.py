@@ -1,7 +1,9 @@
 """Program nodes ``{type, inputs, value, output}`` and the string form ``filter_colour[red]`` (lossless).
 
 A program is a list of nodes in execution order. ``scene`` starts a branch; every other node reads the node
-before it, except ``stack``, which reads the last node of every branch (its output is top first).
+before it, except ``stack``, which reads the last node of every branch of its part (its output is top first).
+A composed program (generalisation level 6) chains parts: after a query or an action, a ``scene`` starts the
+next part, whose ``stack`` reads only its own branches.
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ FUNCTIONS: dict[str, tuple[str, ...] | None] = {
     "move_to": ("left", "right"),
     "stack": None,
 }
+#: the functions that end a part: a query (an answer) or an action (a goal)
+TERMINALS = frozenset({"query_weight", "query_stiffness", "pick_up", "move_to", "stack"})
 _STRING = re.compile(r"^(?P<type>[a-z_]+)(\[(?P<value>[^\[\]]+)\])?$")
 
 
@@ -48,7 +52,9 @@ def link_inputs(types: list[str]) -> list[list[int]]:
     inputs, branch_ends = [], []
     for i, node_type in enumerate(types):
         if node_type == "scene":
-            if i > 0:
+            if i > 0 and types[i - 1] in TERMINALS:
+                branch_ends = []  # a new part: its stack reads only its own branches
+            elif i > 0:
                 branch_ends.append(i - 1)
             inputs.append([])
         elif node_type == "stack":

@@ -131,8 +131,9 @@ def goal_achieved(sim, goal: str, target: list[int]) -> bool:
 
 
 def answer_quantity(program: list[ProgramNode]) -> str:
-    """'stiffness' for a stiffness query, else 'weight'."""
-    return "stiffness" if program and program[-1].type == "query_stiffness" else "weight"
+    """'stiffness' for a stiffness query, else 'weight' (a composed program: its last query's)."""
+    queries = [node.type for node in program if node.type.startswith("query_")]
+    return "stiffness" if queries and queries[-1] == "query_stiffness" else "weight"
 
 
 def answer_tolerance(truth: float, quantity: str = "weight") -> float:

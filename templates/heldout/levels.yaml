@@ -56,3 +56,24 @@ levels:
     title: more clutter
     held_out: 6-8 objects instead of 4-5, packed closer (2 cm instead of 4.5 cm between footprints), so objects partly occlude each other
     scene: {min_objects: 6, max_objects: 8, margin: 0.02}
+
+  - name: long_horizon
+    number: 6
+    kind: compositions
+    title: longer horizons
+    held_out: >-
+      two families in one instruction, a measurement then an action (the pairs listed in templates/heldout/levels.yaml),
+      with one program of two parts; no other split composes families; an episode succeeds when the answer is
+      within the tolerance and the action's goal holds
+    # (measuring family, action family): 100 episodes of each by default; a pair needs both families generated
+    compositions:
+      - [measure_weight_single, stack]
+      - [measure_weight_single, move_single]
+      - [measure_weight_single, remove]
+      - [measure_weight_multi, pick_up_weight]
+      - [measure_weight_multi, stack_weight]
+    frames:
+      - "{first}, then {then}."
+      - "{first} and then {then}."
+      - "First {first}, then {then}."
+      - "{first}; after that, {then}."
