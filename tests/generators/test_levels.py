@@ -1,5 +1,6 @@
-"""Generalisation levels: held out means held out (no train row has a held-out combination or phrasing),
-each level split regenerates to the same bytes, it is private like test, and the oracle solves it."""
+"""Generalisation levels: held out means held out (no train row has a held-out combination, phrasing,
+instance or composed task), each level split regenerates to the same bytes, it is private like test, and
+the oracle solves it."""
 
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ from shopvrb2.io.dataset import load, load_episodes
 from shopvrb2.io.manifest import read_manifest
 from shopvrb2.io.shards import sha256_file
 from shopvrb2.programs.executor import GraphObject
+from shopvrb2.programs.program import TERMINALS
 
 FAMILIES = "measure_weight_single,remove,stack"
 LEVELS = GenerateConfig(scenes=8, seed=12, shard_size=4, split_ratios=(6.0, 1.0, 1.0), families=FAMILIES,
@@ -56,6 +58,8 @@ def test_levels_resolve_by_name_or_number_and_unknown_ones_are_refused():
         GenerateConfig(levels=("heldout_phrasings",), families="+stiffness")
     with pytest.raises(ValueError, match="held-out instances"):
         GenerateConfig(dataset="shop-vrb2-instances")
+    with pytest.raises(ValueError, match="level long_horizon composes two generated families"):
+        GenerateConfig(levels=("6",), families="stack,remove")
 
 
 def test_without_levels_the_recorded_settings_are_unchanged():
@@ -109,11 +113,17 @@ def test_heldout_means_held_out_in_the_generated_splits(level_dataset):
     assert [lv.name for lv in manifest.levels] == [lv.name for lv in load_levels()]
     assert all(manifest.split_kind(lv.name) == "reproducible" for lv in manifest.levels)
     assert len(INSTANCES) >= 8 and not INSTANCES & set(get_object_set("shop-vrb2").by_key)
+    composed = {f"{a}_then_{b}" for a, b in load_levels()[-1].compositions}
     for split in ("train", "val", "test", "novel_placements", "heldout_combinations", "heldout_phrasings",
-                  "heldout_instances", "clutter"):
+                  "heldout_instances", "clutter", "long_horizon"):
         for scene in load_episodes(level_dataset, split, images=False):
             assert (split == "heldout_combinations") == bool(_combos(scene) & COMBOS), (split, scene.scene_id)
             assert (split == "heldout_instances") == bool({o.model for o in scene.objects} & INSTANCES), split
+            parts = sum(node.type in TERMINALS for node in scene.program)
+            assert parts == (2 if split == "long_horizon" else 1), (split, scene.program)
+            assert (split == "long_horizon") == (scene.family in composed) == bool(scene.goal and scene.answer)
+    families = {s.family for s in load_episodes(level_dataset, "long_horizon", images=False)}
+    assert families == {"measure_weight_single_then_stack", "measure_weight_single_then_remove"}
     frames = heldout_phrasings()["texts"]
     for scene in load_episodes(level_dataset, "heldout_phrasings", images=False):
         assert any(_frame_pattern(f).fullmatch(scene.instruction) for f in frames[scene.family]), scene.instruction
@@ -131,17 +141,19 @@ def test_level_splits_withhold_their_ground_truth_like_test(level_dataset):
 def test_each_level_regenerates_to_the_same_bytes(level_dataset, tmp_path):
     manifest = {s.path: s.sha256 for s in read_manifest(level_dataset).shards}
     for task in plan(LEVELS, level_dataset):
-        if task.split in ("heldout_combinations", "heldout_phrasings", "heldout_instances", "clutter"):
+        if task.split in ("heldout_combinations", "heldout_phrasings", "heldout_instances", "clutter", "long_horizon"):
             again = dataclasses.replace(task, path=tmp_path / "data" / task.path.name)
             make_shard(again)
             assert sha256_file(again.path) == manifest[task.path.relative_to(level_dataset).as_posix()], task.split
 
 
 def test_the_oracle_solves_every_level(level_dataset, tmp_path):
+    counts = read_manifest(level_dataset).counts
+    assert counts["long_horizon"] == 2, "one episode of each composition of the generated families"
     for level in load_levels():
         run = evaluate(EvaluationConfig(agent="oracle", root=str(level_dataset), split=level.name, chunk_size=3),
                        tmp_path / level.name, workers=0)
-        assert len(run.results) == 3
+        assert len(run.results) == counts[level.name]
         assert all(r.success for r in run.results), (level.name, [r.code for r in run.results])
 
 
@@ -154,3 +166,26 @@ def test_info_lists_the_levels(level_dataset):
     assert run.exit_code == 0, run.output
     for level in load_levels():
         assert f"level {level.number} {level.name} ({level.title})" in run.output
+
+
+def test_a_composed_task_needs_the_answer_and_the_goal(level_dataset):
+    from shopvrb2.evaluator.evaluate import worker_simulation
+    from shopvrb2.evaluator.protocol import answer, done
+    from shopvrb2.evaluator.runner import InProcessAgent, run_episode
+
+    class Ends:
+        def __init__(self, action):
+            self.action = action
+
+        def reset(self, episode):
+            pass
+
+        def act(self, observation):
+            return self.action
+
+    scene = load_episodes(level_dataset, "long_horizon", images=False)[0]
+    sim = worker_simulation(scene.dataset)
+    truth, _ = run_episode(sim, scene, InProcessAgent(Ends(answer(*scene.answer))), track="state", seed=1)
+    assert truth.code == "task_failure", "the true answer alone does not do the action"
+    said_done, _ = run_episode(sim, scene, InProcessAgent(Ends(done())), track="state", seed=1)
+    assert said_done.code == "incorrect_answer"

@@ -73,3 +73,24 @@ def test_string_form_round_trips():
     assert nodes_to_strings(nodes) == strings
     assert nodes[-1].inputs == [3, 5] and nodes[4].inputs == [] and nodes[2].inputs == [1]
     assert nodes_from_strings(nodes_to_strings(nodes)) == nodes
+
+
+def test_a_composed_program_measures_then_returns_the_goal_with_the_answer():
+    hidden = [GraphObject(o.index, o.name, o.colour, o.material, o.y, o.stackable, o.stack_base, o.pickupable)
+              for o in GRAPH]
+    program = ["scene", "filter_colour[red]", "query_weight", "scene", "filter_colour[blue]", "scene",
+               "filter_name[bowl]", "stack"]
+    nodes = nodes_from_strings(program)
+    assert nodes[-1].inputs == [4, 6], "the action part's stack reads only its own branches"
+    first = run(program, hidden)
+    assert first.status == Status.SUBGOAL and first.subgoal_target == 0
+    result = run(program, with_measurement(hidden, 0, weight_g=84.0))
+    assert result.status == Status.GOAL and result.goal == "stack" and result.target == [1, 2]
+    assert result.answer == [84.0]
+
+
+def test_a_composed_program_has_one_action_last_and_each_part_starts_with_scene():
+    action_first = run(["scene", "filter_colour[red]", "pick_up", "scene", "filter_colour[blue]", "query_weight"])
+    assert action_first.status == Status.FAILURE and "last part" in action_first.reason
+    no_scene = run(["scene", "filter_colour[red]", "query_weight", "filter_colour[blue]", "pick_up"])
+    assert no_scene.status == Status.FAILURE and "starts with scene" in no_scene.reason
