@@ -14,12 +14,18 @@ import numpy as np
 from shopvrb2.catalog import MATERIALS, PALETTE, PALETTE_COLOUR, ObjectSet, ObjectSpec
 from shopvrb2.catalog.hidden import draw_hidden
 from shopvrb2.generators.config import SceneSettings
+from shopvrb2.sim.primitives import REACH
 from shopvrb2.sim.sensors import weight_tolerance_g
 from shopvrb2.world.assembly import TABLE_CENTER_X, TABLE_SIZE, World
 from shopvrb2.world.staging import applied_stiffness
 
 ROBOT_BASE_RADIUS = 0.12  # keep-out disc around the robot base (link0 radius ≈ 0.1 m)
 TABLE_EDGE = 0.02  # footprints stay this far inside the table edge
+# A stack base stands where the hand can hold a carried object over it: its centre within the hand's reach
+# ring (shopvrb2.sim.primitives.REACH) shrunk by the largest grip-to-origin offset of a carried object (a
+# bowl held by its rim); nearer the robot or in a far corner, ``move`` over it is unreachable.
+CARRY_OFFSET = 0.09
+BASE_REACH = (REACH[0] + CARRY_OFFSET, REACH[1] - CARRY_OFFSET)
 
 
 @dataclass(frozen=True)
@@ -151,7 +157,7 @@ def place(draws: list[ObjectDraw], world: World, settings: SceneSettings, rng: n
     """Draw collision-free (x, y, yaw) poses; None when an object exhausts ``max_retries`` (re-sample the scene).
 
     Footprints are the objects' rotated bounding rectangles, kept ``margin`` apart, inside the table and
-    clear of the robot base. Both table halves (y < 0 and y > 0) must hold at least one object.
+    clear of the robot base; a stack base stands within ``BASE_REACH`` of the robot. Both table halves (y < 0 and y > 0) must hold at least one object.
     """
     placed: list[np.ndarray] = []
     poses: list[tuple[float, float, float]] = []
@@ -164,6 +170,8 @@ def place(draws: list[ObjectDraw], world: World, settings: SceneSettings, rng: n
             yaw = rng.uniform(0.0, 2 * math.pi)
             corners = footprint(local_min, local_max, x, y, yaw, settings.margin / 2)
             if not (_inside_table(footprint(local_min, local_max, x, y, yaw, 0.0)) and _clear_of_robot(corners)):
+                continue
+            if draw.spec.flag("stack_base") and not BASE_REACH[0] <= math.hypot(x, y) <= BASE_REACH[1]:
                 continue
             if any(rectangles_overlap(corners, other) for other in placed):
                 continue
