@@ -155,5 +155,5 @@ class PriorAgent:
             return answer(*result.answer)
         action = oracle.next_action(ObservedScene(observation), result)
         if action is None or action.primitive in ("weigh", "squeeze"):
-            return done()
+            return answer(*result.answer) if result.answer else done()  # a composed task: the predicted answer
         return primitive(action.primitive, action.target, action.side)

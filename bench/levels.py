@@ -2,8 +2,8 @@
 and generation time per level against the i.i.d. splits of the same run.
 
 Run: ``nice -n 10 .venv/bin/python bench/levels.py --episodes 8 --train 40 --seed 20 --workers 2``. Generates one
-dataset with ``--levels all`` (``--episodes`` per family for the i.i.d. test split and for every level,
-``--train`` train scenes, 160x120 images, no demonstrations) under ``/tmp/issue-19/levels-...`` (reused), then
+dataset with ``--levels all`` (``--episodes`` per family for the i.i.d. test split and for every level, per
+composition on level 6, ``--train`` train scenes, 160x120 images, no demonstrations) under ``/tmp/issue-19/levels-...`` (reused), then
 evaluates each agent on test and on every level split (state track, inline; ``prior`` fitted on the
 train split, ``clier`` with its shipped checkpoint, which was trained on data made without levels). Generation time per split is the
 sum of its shards' worker seconds divided by its scenes. Writes ``bench/results/levels.json``.

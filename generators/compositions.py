@@ -16,7 +16,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from shopvrb2.generators.instructions import MAX_WORDS, MIN_WORDS, Instruction, build_program, fill_slots, valid_bindings
+from shopvrb2.generators.instructions import (
+    MAX_WORDS,
+    MIN_WORDS,
+    Instruction,
+    build_program,
+    fill_slots,
+    valid_bindings,
+)
 from shopvrb2.generators.language import realise, word_count
 from shopvrb2.generators.templates import Template
 from shopvrb2.programs.executor import ExecutionResult, GraphObject, Status, execute

@@ -21,11 +21,10 @@ from shopvrb2.world.staging import applied_stiffness
 
 ROBOT_BASE_RADIUS = 0.12  # keep-out disc around the robot base (link0 radius ≈ 0.1 m)
 TABLE_EDGE = 0.02  # footprints stay this far inside the table edge
-# A stack base stands where the hand can hold a carried object over it: its centre within the hand's reach
-# ring (shopvrb2.sim.primitives.REACH) shrunk by the largest grip-to-origin offset of a carried object (a
-# bowl held by its rim); nearer the robot or in a far corner, ``move`` over it is unreachable.
-CARRY_OFFSET = 0.09
-BASE_REACH = (REACH[0] + CARRY_OFFSET, REACH[1] - CARRY_OFFSET)
+# A stack base stands where the hand can hold a carried object over it: its centre farther from the robot
+# than the hand's reach (shopvrb2.sim.primitives.REACH) plus the largest grip-to-origin offset of a carried
+# object (a bowl held by its rim); nearer, ``move`` over it is unreachable.
+BASE_MIN_DISTANCE = REACH[0] + 0.09
 
 
 @dataclass(frozen=True)
@@ -157,7 +156,8 @@ def place(draws: list[ObjectDraw], world: World, settings: SceneSettings, rng: n
     """Draw collision-free (x, y, yaw) poses; None when an object exhausts ``max_retries`` (re-sample the scene).
 
     Footprints are the objects' rotated bounding rectangles, kept ``margin`` apart, inside the table and
-    clear of the robot base; a stack base stands within ``BASE_REACH`` of the robot. Both table halves (y < 0 and y > 0) must hold at least one object.
+    clear of the robot base; a stack base at least ``BASE_MIN_DISTANCE`` from the robot. Both table halves
+    (y < 0 and y > 0) must hold at least one object.
     """
     placed: list[np.ndarray] = []
     poses: list[tuple[float, float, float]] = []
@@ -171,7 +171,7 @@ def place(draws: list[ObjectDraw], world: World, settings: SceneSettings, rng: n
             corners = footprint(local_min, local_max, x, y, yaw, settings.margin / 2)
             if not (_inside_table(footprint(local_min, local_max, x, y, yaw, 0.0)) and _clear_of_robot(corners)):
                 continue
-            if draw.spec.flag("stack_base") and not BASE_REACH[0] <= math.hypot(x, y) <= BASE_REACH[1]:
+            if draw.spec.flag("stack_base") and math.hypot(x, y) < BASE_MIN_DISTANCE:
                 continue
             if any(rectangles_overlap(corners, other) for other in placed):
                 continue
