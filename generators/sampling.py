@@ -14,17 +14,12 @@ import numpy as np
 from shopvrb2.catalog import MATERIALS, PALETTE, PALETTE_COLOUR, ObjectSet, ObjectSpec
 from shopvrb2.catalog.hidden import draw_hidden
 from shopvrb2.generators.config import SceneSettings
-from shopvrb2.sim.primitives import REACH
 from shopvrb2.sim.sensors import weight_tolerance_g
 from shopvrb2.world.assembly import TABLE_CENTER_X, TABLE_SIZE, World
 from shopvrb2.world.staging import applied_stiffness
 
 ROBOT_BASE_RADIUS = 0.12  # keep-out disc around the robot base (link0 radius ≈ 0.1 m)
 TABLE_EDGE = 0.02  # footprints stay this far inside the table edge
-# A stack base stands where the hand can hold a carried object over it: its centre farther from the robot
-# than the hand's reach (shopvrb2.sim.primitives.REACH) plus the largest grip-to-origin offset of a carried
-# object (a bowl held by its rim); nearer, ``move`` over it is unreachable.
-BASE_MIN_DISTANCE = REACH[0] + 0.09
 
 
 @dataclass(frozen=True)
@@ -156,8 +151,7 @@ def place(draws: list[ObjectDraw], world: World, settings: SceneSettings, rng: n
     """Draw collision-free (x, y, yaw) poses; None when an object exhausts ``max_retries`` (re-sample the scene).
 
     Footprints are the objects' rotated bounding rectangles, kept ``margin`` apart, inside the table and
-    clear of the robot base; a stack base at least ``BASE_MIN_DISTANCE`` from the robot. Both table halves
-    (y < 0 and y > 0) must hold at least one object.
+    clear of the robot base. Both table halves (y < 0 and y > 0) must hold at least one object.
     """
     placed: list[np.ndarray] = []
     poses: list[tuple[float, float, float]] = []
@@ -170,8 +164,6 @@ def place(draws: list[ObjectDraw], world: World, settings: SceneSettings, rng: n
             yaw = rng.uniform(0.0, 2 * math.pi)
             corners = footprint(local_min, local_max, x, y, yaw, settings.margin / 2)
             if not (_inside_table(footprint(local_min, local_max, x, y, yaw, 0.0)) and _clear_of_robot(corners)):
-                continue
-            if draw.spec.flag("stack_base") and math.hypot(x, y) < BASE_MIN_DISTANCE:
                 continue
             if any(rectangles_overlap(corners, other) for other in placed):
                 continue

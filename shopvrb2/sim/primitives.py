@@ -44,7 +44,6 @@ MIN_SPOT_CLEARANCE = 0.008
 FLAT_SUPPORT_HEIGHT = 0.035  # m: lower stack bases count as table surface for a free spot
 FLAT_SUPPORT_MARGIN = 0.015  # m: a footprint put on a flat support stays this far inside its outline (rims)
 WEIGH_SECONDS = READING_SECONDS  # the scale averages the wrist force this long
-WEIGH_SETTLE_SECONDS = 0.4  # after a lift the load rings for about this long (a read at once is ~1 g light)
 PRESS_DEPTH = 0.003  # m the set-point goes below the landing point of a lowered object
 # m below the table top that a lowered object is searched down to for contact: a bowl held by its rim
 # swings in the grasp, so its lowest point while descending is not where it hung when the search began
@@ -402,12 +401,8 @@ def _wait_still(sim: Simulation, limit_steps: int) -> int:
 
 
 def weigh(sim: Simulation, action: Action) -> PrimitiveResult:
-    """Hold still, let the held object stop swinging from the lift, and read the wrist scale: the load
-    difference to the empty-hand tare, in grams."""
+    """Hold still and read the wrist scale: the load difference to the empty-hand tare, in grams."""
     steps = _wait_still(sim, 12)
-    settle = int(round(WEIGH_SETTLE_SECONDS * CONTROL_HZ))
-    sim.robot.hold(settle)
-    steps += settle
     samples = sim.robot.still_reading(WEIGH_SECONDS)
     grams = sim.scale.grams(samples)
     steps += int(round(WEIGH_SECONDS * CONTROL_HZ))

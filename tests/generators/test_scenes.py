@@ -8,7 +8,7 @@ from pycocotools import mask as mask_utils
 
 from shopvrb2.catalog import get_object_set
 from shopvrb2.generators.config import SceneSettings
-from shopvrb2.generators.sampling import BASE_MIN_DISTANCE, footprint, place, rectangles_overlap, sample_objects
+from shopvrb2.generators.sampling import footprint, rectangles_overlap
 from shopvrb2.generators.scenes import SceneGenerator, scene_rng
 from shopvrb2.world.staging import StagedObject, stage
 
@@ -46,18 +46,6 @@ def test_footprints_are_apart_by_the_margin(small_scenes, generator):
         for i in range(len(rects)):
             for j in range(i + 1, len(rects)):
                 assert not rectangles_overlap(rects[i], rects[j]), (scene.scene_id, i, j)
-
-
-def test_stack_bases_stand_where_a_carried_object_can_be_held_over_them(generator):
-    rng = np.random.default_rng(3)
-    world, bases = generator.world, 0
-    for _ in range(40):
-        draws = sample_objects(world.object_set, world, 5, rng)
-        poses = place(draws, world, SETTINGS, rng) or []
-        for d, (x, y, _) in zip(draws, poses):
-            bases += d.spec.flag("stack_base")
-            assert not d.spec.flag("stack_base") or math.hypot(x, y) >= BASE_MIN_DISTANCE, (d.spec.key, x, y)
-    assert bases > 20
 
 
 def test_both_table_halves_are_populated(small_scenes):
