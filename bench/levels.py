@@ -59,6 +59,7 @@ def build(args) -> tuple[Path, dict]:
 
 def run(agent: str, root: Path, split: str, workers: int) -> dict:
     out = root.parent / f"{root.name}-eval-{agent}-{split}"
+    shutil.rmtree(out, ignore_errors=True)  # an evaluation resumes from its --out: a changed agent must run afresh
     result = evaluate(EvaluationConfig(agent=agent, root=str(root), split=split, isolation="inline"), out,
                       workers=workers)
     tally: dict[str, Counter] = defaultdict(Counter)
@@ -81,10 +82,16 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=19)
     parser.add_argument("--agents", default="oracle,prior,clier")
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--splits", default="", help="comma list of the splits to evaluate (default: test and every level)")
     parser.add_argument("--out", type=Path, default=RESULTS / "levels.json")
     args = parser.parse_args()
     root, timing = build(args)
     splits = ["test", *(level.name for level in load_levels())]
+    if args.splits:
+        unknown = set(args.splits.split(",")) - set(splits)
+        if unknown:
+            parser.error(f"unknown split(s) {', '.join(sorted(unknown))}: choose from {', '.join(splits)}")
+        splits = [s for s in splits if s in args.splits.split(",")]
     iid = timing["per_split"]["test"]["worker_s_per_scene"]  # train's shards also pay for building the world
     report = {
         "command": "nice -n 10 .venv/bin/python " + " ".join(sys.argv),

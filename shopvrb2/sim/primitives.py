@@ -18,6 +18,7 @@ import math
 import numpy as np
 
 from shopvrb2.records import Action, PrimitiveResult
+from shopvrb2.sim.checks import tilt_deg
 from shopvrb2.sim.grasp import HAND_BOTTOM, box_distances, hand_outline, plan_grasp
 from shopvrb2.sim.robot import CONTROL_HZ, gripper_down
 from shopvrb2.sim.sensors import READING_SECONDS, stiffness_from_squeeze
@@ -42,13 +43,20 @@ SIDE_MARGIN = 0.01  # m: a put-down footprint stays this far from the table's mi
 PLACE_REACH = 0.76  # m: the farthest a put-down spot is from the base (low poses reach less far)  # free-spot search region of a table part (|y|)
 EMPTY_ZONE_HEIGHT = 0.20
 MIN_SPOT_CLEARANCE = 0.008
+SPOT_GRIDS = (0.02, 0.01)  # m: free-spot search grids, the finer one tried where the coarser has no spot
 FLAT_SUPPORT_HEIGHT = 0.035  # m: lower stack bases count as table surface for a free spot
 FLAT_SUPPORT_MARGIN = 0.015  # m: a footprint put on a flat support stays this far inside its outline (rims)
+ON_FLAT_ROOM = 0.02  # m: a free spot on a flat support ranks as one with this much room on the table, at most
 WEIGH_SECONDS = READING_SECONDS  # the scale averages the wrist force this long
 PRESS_DEPTH = 0.003  # m the set-point goes below the landing point of a lowered object
 # m below the table top that a lowered object is searched down to for contact: a bowl held by its rim
 # swings in the grasp, so its lowest point while descending is not where it hung when the search began
 SEARCH_DEPTH = 0.03
+SEAT_TILT_DEG = 3.0  # a lowered object tilted more than this in the grasp is lowered on until it sits on its base
+SEAT_DEPTH = 0.06  # m: the farthest the hand goes on down for that
+SEAT_SUPPORT_TILT_DEG = 2.0  # ... stopping where an object under it tilts by this much
+REST_SPEED = 0.005  # m/s: an object moving slower than this (its origin, and its rim turning) is at rest
+RELEASE_QUIET_STEPS = 2  # control steps everything stays at rest for before a released object counts as put down
 CLOSE_STEPS = 16  # control steps; the fingers settle on an object in 5-10
 BUDGET = {"move": 500, "approach": 300, "lift": 120, "lower": 200}
 TABLE_LO = np.array([TABLE_CENTER_X - TABLE_SIZE[0] / 2, -TABLE_SIZE[1] / 2])
@@ -178,17 +186,32 @@ class _Flat:
         return np.linalg.norm(np.maximum(np.abs(local) - self.outer, 0.0), axis=1) - radius
 
 
+def upright_footprint(sim: Simulation, i: int) -> tuple[np.ndarray, np.ndarray]:
+    """Object ``i``'s xy box relative to its origin as it will stand upright on its base at its present
+    heading (its geometry turned by its yaw only): a bowl, a wine glass or a mug held by its rim hangs tilted
+    by 5-35 degrees in the grasp and rights itself when put down, so the box it hangs in is not where it lands."""
+    slot = sim.world.slots[sim.slots[i]]
+    yaw = sim.yaw(i)
+    c, s = math.cos(yaw), math.sin(yaw)
+    xy = slot.vertices[:, :2] @ np.array([[c, s], [-s, c]])
+    return xy.min(axis=0), xy.max(axis=0)
+
+
 def free_spot(sim: Simulation, side: str, held: int, offset: np.ndarray) -> np.ndarray | None:
-    """Where on a table part the held object's footprint (its xy box, centred on its origin) is farthest
-    from every other object's, with the hand clear of the objects taller than it reaches down, by a grid
+    """Where on a table part the held object's footprint (the box it hangs in together with its upright
+    footprint, both relative to its origin) is farthest from every other object's, with its upright
+    footprint wholly on the half and the hand clear of the objects taller than it reaches down, by a grid
     search over the spots the hand (at ``offset`` from the object's origin) can reach; None if nothing fits
     with ``MIN_SPOT_CLEARANCE``."""
     origin = sim.pose(held)[0][:2]
     lo, hi = sim.aabb(held)
-    below, above = lo[:2] - origin, hi[:2] - origin
+    # where it stands once released (an object held off its centre of mass hangs tilted and rights itself on
+    # landing), and, for the clearance from the neighbours, that together with the box it hangs in
+    stand_below, stand_above = upright_footprint(sim, held)
+    below, above = np.minimum(lo[:2] - origin, stand_below), np.maximum(hi[:2] - origin, stand_above)
     extent = sim.world.slots[sim.slots[held]].extents
     radius = extent[0] / 2 if abs(extent[0] - extent[1]) < 1e-6 else None  # a round footprint
-    footprint_radius = radius or float(np.linalg.norm(above - below)) / 2
+    footprint_radius = radius or float(np.linalg.norm(stand_above - stand_below)) / 2
     hand_bottom = sim.robot.eef_pose()[0][2] - lo[2] + HAND_BOTTOM  # over the table, once put down
     others = [sim.aabb(i) for i in range(sim.count) if i != held and not _flat_support(sim, i)]
     flats = [_Flat(sim, i) for i in range(sim.count) if i != held and _flat_support(sim, i)]
@@ -197,30 +220,49 @@ def free_spot(sim: Simulation, side: str, held: int, offset: np.ndarray) -> np.n
     axis = sim.robot.eef_pose()[1][:2, 0]
     axis = axis / max(float(np.linalg.norm(axis)), 1e-9)
     across = np.array([-axis[1], axis[0]])
+    for step in SPOT_GRIDS:  # a finer grid only where the coarse one has no spot
+        spot = _best_spot(side, step, offset, below, above, stand_below, stand_above, radius, footprint_radius,
+                          boxes, flats, tall, axis, across)
+        if spot is not None:
+            return spot
+    return None
+
+
+def _best_spot(side: str, step: float, offset: np.ndarray, below: np.ndarray, above: np.ndarray,
+               stand_below: np.ndarray, stand_above: np.ndarray, radius: float | None, footprint_radius: float,
+               boxes: list, flats: list, tall: list, axis: np.ndarray, across: np.ndarray) -> np.ndarray | None:
+    """:func:`free_spot`'s search on a grid of ``step`` metres."""
     # the grid, in scan order (x outer), cut to the spots the hand reaches
-    x, y_abs = (g.ravel() for g in np.meshgrid(np.arange(ZONE_X[0], ZONE_X[1] + 1e-9, 0.02),
-                                               np.arange(ZONE_Y[0], ZONE_Y[1] + 1e-9, 0.02), indexing="ij"))
+    x, y_abs = (g.ravel() for g in np.meshgrid(np.arange(ZONE_X[0], ZONE_X[1] + 1e-9, step),
+                                               np.arange(ZONE_Y[0], ZONE_Y[1] + 1e-9, step), indexing="ij"))
     points = np.column_stack([x, ZONES[side] * y_abs])
     reach = np.hypot(*(points - offset).T)
     keep = (REACH[0] <= reach) & (reach <= min(REACH[1], PLACE_REACH))
     x, y_abs, points = x[keep], y_abs[keep], points[keep]
     foot_lo, foot_hi = points + below, points + above
-    # the whole footprint on the named half (the goal check's rule), with room to settle
+    stand_lo, stand_hi = points + stand_below, points + stand_above
+    # the whole footprint, as it hangs and as it will stand, on the named half with room to settle: the goal
+    # check's rule, and the oracle's test (on the box it hangs in) that it has been carried far enough
     on_half = foot_lo[:, 1] > SIDE_MARGIN if ZONES[side] > 0 else foot_hi[:, 1] < -SIDE_MARGIN
-    x, y_abs, points, foot_lo, foot_hi = x[on_half], y_abs[on_half], points[on_half], foot_lo[on_half], foot_hi[on_half]
+    x, y_abs, points = x[on_half], y_abs[on_half], points[on_half]
+    foot_lo, foot_hi, stand_lo, stand_hi = foot_lo[on_half], foot_hi[on_half], stand_lo[on_half], stand_hi[on_half]
     if not len(points):
         return None
     gap = np.min([_rect_gaps(foot_lo, foot_hi, b_lo, b_hi) for b_lo, b_hi in boxes], axis=0) if boxes else np.ones(len(points))
-    for flat in flats:  # on a tray or board: wholly on it, or clear of it (of its own outline)
-        clear = np.minimum(gap, flat.clearance(points + (below + above) / 2, footprint_radius))
-        gap = np.where(flat.holds(foot_lo, foot_hi, radius), gap, clear)
+    on_flat = np.zeros(len(points), dtype=bool)
+    for flat in flats:  # on a tray or board: standing wholly on it, or clear of it (of its own outline)
+        clear = np.minimum(gap, flat.clearance(points + (stand_below + stand_above) / 2, footprint_radius))
+        holds = flat.holds(stand_lo, stand_hi, radius)
+        gap, on_flat = np.where(holds, gap, clear), on_flat | holds
     if tall:
         outline = hand_outline(points - offset, axis, across)
         for b_lo, b_hi in tall:
             gap = np.minimum(gap, box_distances(outline, b_lo, b_hi).min(axis=1))
     best, best_key = None, None
     for k in np.flatnonzero(gap >= MIN_SPOT_CLEARANCE):
-        key = (round(min(float(gap[k]), 0.06), 3), -float(np.hypot(x[k] - 0.5, y_abs[k] - 0.19)))
+        # the table before a plate, tray or board (a rim, a curved or soft floor) wherever it has room
+        room = min(float(gap[k]), ON_FLAT_ROOM if on_flat[k] else 0.06)
+        key = (round(room, 3), -float(np.hypot(x[k] - 0.5, y_abs[k] - 0.19)))
         if best_key is None or key > best_key:
             best, best_key = points[k].copy(), key
     return best
@@ -324,6 +366,13 @@ def close_gripper(sim: Simulation, action: Action) -> PrimitiveResult:
     return _ok(steps + 2)
 
 
+def _resting(sim: Simulation, i: int) -> bool:
+    """Object ``i`` barely moves: its origin, and its body turning (at its own size)."""
+    slot = sim.world.slots[sim.slots[i]]
+    spin = float(np.linalg.norm(sim.data.qvel[slot.qvel + 3 : slot.qvel + 6])) * max(slot.extents) / 2
+    return sim.speed(i) < REST_SPEED and spin < REST_SPEED
+
+
 def open_gripper(sim: Simulation, action: Action) -> PrimitiveResult:
     """Open the fingers, wait for a released object to come to rest and back off upwards. A rim grasp opens
     only to its pre-shape width: opened fully, the finger inside a narrow vessel would push its far wall; a
@@ -339,10 +388,12 @@ def open_gripper(sim: Simulation, action: Action) -> PrimitiveResult:
         (i for i in range(sim.count) if sim.contacts_of(i, pairs) & {FINGER_1, FINGER_2}), None)
     steps = sim.robot.actuate_gripper(False, opening=opening)
     if released is not None:
+        quiet = 0  # what it was let go onto may go on moving (a stack settling or tipping): all at rest
         for _ in range(CONTROL_HZ):
             sim.robot.hold(1)
             steps += 1
-            if sim.speed(released) < 0.005:
+            quiet = quiet + 1 if all(_resting(sim, j) for j in range(sim.count)) else 0
+            if quiet >= RELEASE_QUIET_STEPS:
                 break
         eef = sim.robot.eef_pose()[0]  # back off vertically, so no finger keeps touching what was let go of
         outcome = sim.robot.move_to((eef[0], eef[1], min(MAX_HEIGHT, eef[2] + RETREAT)), None, budget=40,
@@ -398,10 +449,29 @@ def lower(sim: Simulation, action: Action) -> PrimitiveResult:
         budget.spend(outcome.control_steps)
     if not landed():
         return _fail("object_dropped" if not _still_held(sim, held) else "timeout", budget.used)
+    if _tilt(sim, held) > SEAT_TILT_DEG:
+        # held off its centre of mass (a rim grasp), it hangs tilted and has landed on one edge: lowering on
+        # turns it in the grasp about that edge until it sits on its base, where it stays when let go of
+        eef = sim.robot.eef_pose()[0]
+        supports = {j: _tilt(sim, j) for j in sim.contacts_of(held) if j >= 0}
+
+        def seated() -> bool:  # or the hand would push what it stands on over
+            return (_tilt(sim, held) < SEAT_TILT_DEG or not _still_held(sim, held) or _touches_anything(sim, allowed=held)
+                    or any(_tilt(sim, j) > tilt + SEAT_SUPPORT_TILT_DEG for j, tilt in supports.items()))
+
+        outcome = sim.robot.move_to((eef[0], eef[1], eef[2] - SEAT_DEPTH), None, budget=max(budget.left, 0),
+                                    speed=sim.robot.limits.slow_speed, stop=seated)
+        budget.spend(outcome.control_steps)
+        if not _still_held(sim, held):
+            return _ok(budget.used)
     sim.robot.target_position = sim.robot.target_position - np.array([0.0, 0.0, PRESS_DEPTH])
     sim.robot.hold(3)  # press lightly, so the contact is established and not a bounce
     budget.spend(3)
     return _ok(budget.used)
+
+
+def _tilt(sim: Simulation, i: int) -> float:
+    return tilt_deg(sim.pose(i)[1])
 
 
 def _wait_still(sim: Simulation, limit_steps: int) -> int:

@@ -25,3 +25,37 @@ def test_a_bowl_held_over_a_trays_walls_is_lowered_not_dropped():
     assert sim.held_object() == 1 and 0.0 < lo[2] - wall_top < 0.01, "held just over the walls' top"
     assert not sim.contacts_of(1) - {oracle.FINGER_1, oracle.FINGER_2, oracle.ROBOT}, "touching nothing"
     assert oracle._move_to(sim, "left", [1], 1).primitive == "lower"
+
+
+def test_a_rim_held_bowl_is_put_down_where_it_will_stand_not_where_it_hangs():
+    """A 130 g bowl held by its rim hangs 35 degrees tilted; put down 1 cm inside the left half by the box it
+    hung in, it righted itself 2 cm over the middle line, and the oracle put it there again until its budget
+    ran out (``remove`` 400005 of seed 431856031, +stiffness). The spot is now planned with the footprint
+    it stands on once let go of."""
+    from shopvrb2.generators.config import SceneSettings
+    from shopvrb2.generators.demonstrations import demonstrate
+    from shopvrb2.generators.scenes import SceneGenerator
+    from shopvrb2.generators.templates import builtin_templates
+    from shopvrb2.sim.checks import tilt_deg, wholly_on_side
+    from shopvrb2.sim.primitives import free_spot, upright_footprint
+
+    generator = SceneGenerator("shop-vrb2", SceneSettings())
+    templates = builtin_templates(("stiffness",))
+    family = next(i for i, t in enumerate(templates) if t.family == "remove")
+    scene = generator.make(family * 100_000 + 5, 431856031, "train", templates[family])
+    sim = Simulation(generator.world)
+    demo = demonstrate(sim, scene, 431856031 * 1_000_003 + family * 100_000 + 5)
+    assert demo.success, f"{demo.outcome} {demo.reason}"
+    assert demo.primitives <= 8, "put down once"
+    bowl = next(i for i, o in enumerate(scene.objects) if o.model == "bowl2" and o.position[1] > 0)
+    assert wholly_on_side(sim, bowl, "left")
+    sim.reset(scene, 0)  # the same carry, stopped before the put-down
+    for primitive in ("move", "approach", "close_gripper", "lift"):
+        assert execute(sim, Action(primitive=primitive, target=bowl)).success
+    assert tilt_deg(sim.pose(bowl)[1]) > 20, "it hangs tilted in the grasp"
+    offset = sim.pose(bowl)[0][:2] - sim.robot.eef_pose()[0][:2]
+    spot = free_spot(sim, "left", bowl, offset)
+    below, above = upright_footprint(sim, bowl)
+    assert spot[1] + above[1] < 0, "standing, its footprint is wholly on the left half"
+    hangs_to = sim.aabb(bowl)[1][1] - sim.pose(bowl)[0][1]
+    assert above[1] > hangs_to + 0.02, "standing, it reaches 2 cm farther towards the middle line than it hangs"
