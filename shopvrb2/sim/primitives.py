@@ -18,7 +18,6 @@ import math
 import numpy as np
 
 from shopvrb2.records import Action, PrimitiveResult
-from shopvrb2.sim.checks import tilt_deg
 from shopvrb2.sim.grasp import HAND_BOTTOM, box_distances, hand_outline, plan_grasp
 from shopvrb2.sim.robot import CONTROL_HZ, gripper_down
 from shopvrb2.sim.sensors import READING_SECONDS, stiffness_from_squeeze
@@ -52,9 +51,6 @@ PRESS_DEPTH = 0.003  # m the set-point goes below the landing point of a lowered
 # m below the table top that a lowered object is searched down to for contact: a bowl held by its rim
 # swings in the grasp, so its lowest point while descending is not where it hung when the search began
 SEARCH_DEPTH = 0.03
-SEAT_TILT_DEG = 3.0  # a lowered object tilted more than this in the grasp is lowered on until it sits on its base
-SEAT_DEPTH = 0.06  # m: the farthest the hand goes on down for that
-SEAT_SUPPORT_TILT_DEG = 2.0  # ... stopping where an object under it tilts by this much
 REST_SPEED = 0.005  # m/s: an object moving slower than this (its origin, and its rim turning) is at rest
 RELEASE_QUIET_STEPS = 2  # control steps everything stays at rest for before a released object counts as put down
 CLOSE_STEPS = 16  # control steps; the fingers settle on an object in 5-10
@@ -449,29 +445,10 @@ def lower(sim: Simulation, action: Action) -> PrimitiveResult:
         budget.spend(outcome.control_steps)
     if not landed():
         return _fail("object_dropped" if not _still_held(sim, held) else "timeout", budget.used)
-    if _tilt(sim, held) > SEAT_TILT_DEG:
-        # held off its centre of mass (a rim grasp), it hangs tilted and has landed on one edge: lowering on
-        # turns it in the grasp about that edge until it sits on its base, where it stays when let go of
-        eef = sim.robot.eef_pose()[0]
-        supports = {j: _tilt(sim, j) for j in sim.contacts_of(held) if j >= 0}
-
-        def seated() -> bool:  # or the hand would push what it stands on over
-            return (_tilt(sim, held) < SEAT_TILT_DEG or not _still_held(sim, held) or _touches_anything(sim, allowed=held)
-                    or any(_tilt(sim, j) > tilt + SEAT_SUPPORT_TILT_DEG for j, tilt in supports.items()))
-
-        outcome = sim.robot.move_to((eef[0], eef[1], eef[2] - SEAT_DEPTH), None, budget=max(budget.left, 0),
-                                    speed=sim.robot.limits.slow_speed, stop=seated)
-        budget.spend(outcome.control_steps)
-        if not _still_held(sim, held):
-            return _ok(budget.used)
     sim.robot.target_position = sim.robot.target_position - np.array([0.0, 0.0, PRESS_DEPTH])
     sim.robot.hold(3)  # press lightly, so the contact is established and not a bounce
     budget.spend(3)
     return _ok(budget.used)
-
-
-def _tilt(sim: Simulation, i: int) -> float:
-    return tilt_deg(sim.pose(i)[1])
 
 
 def _wait_still(sim: Simulation, limit_steps: int) -> int:
