@@ -195,10 +195,10 @@ def upright_footprint(sim: Simulation, i: int) -> tuple[np.ndarray, np.ndarray]:
 
 def free_spot(sim: Simulation, side: str, held: int, offset: np.ndarray) -> np.ndarray | None:
     """Where on a table part the held object's footprint (the box it hangs in together with its upright
-    footprint, both relative to its origin) is farthest from every other object's, with its upright
-    footprint wholly on the half and the hand clear of the objects taller than it reaches down, by a grid
-    search over the spots the hand (at ``offset`` from the object's origin) can reach; None if nothing fits
-    with ``MIN_SPOT_CLEARANCE``."""
+    footprint, both relative to its origin) lies wholly on the half and farthest from every other object's
+    (on a flat support only where the table has little room), with the hand clear of the objects taller than
+    it reaches down, by a grid search over the spots the hand (at ``offset`` from the object's origin) can
+    reach, on a finer grid where the coarse one has none; None if nothing fits with ``MIN_SPOT_CLEARANCE``."""
     origin = sim.pose(held)[0][:2]
     lo, hi = sim.aabb(held)
     # where it stands once released (an object held off its centre of mass hangs tilted and rights itself on
@@ -370,7 +370,8 @@ def _resting(sim: Simulation, i: int) -> bool:
 
 
 def open_gripper(sim: Simulation, action: Action) -> PrimitiveResult:
-    """Open the fingers, wait for a released object to come to rest and back off upwards. A rim grasp opens
+    """Open the fingers, wait for the released object and what it was let go onto to come to rest (at most
+    one second) and back off upwards. A rim grasp opens
     only to its pre-shape width: opened fully, the finger inside a narrow vessel would push its far wall; a
     side grasp opens by ``RELEASE_GAP``, which clears the object sooner than opening fully."""
     pairs = sim.touching()
