@@ -144,15 +144,18 @@ class PlannerSamples:
     mask: np.ndarray  # (S, MAX_OBJECTS) bool
     action: np.ndarray  # (S,) int64
     target: np.ndarray  # (S,) int64
+    retry: np.ndarray  # (S,) bool: a keyframe of a retry (see ``episode_samples``)
 
     def __len__(self) -> int:
         return len(self.action)
 
 
+FIELDS = ("goal", "objects", "mask", "action", "target", "retry")
+
+
 def concatenate(parts: list[PlannerSamples]) -> PlannerSamples:
     """The samples of several splits (or datasets), one after the other."""
-    return PlannerSamples(*(np.concatenate([getattr(p, f) for p in parts]) for f in ("goal", "objects", "mask", "action",
-                                                                                      "target")))
+    return PlannerSamples(*(np.concatenate([getattr(p, f) for p in parts]) for f in FIELDS))
 
 
 def label_of(next_keyframe: Keyframe | None) -> tuple[str, int]:
@@ -165,11 +168,18 @@ def label_of(next_keyframe: Keyframe | None) -> tuple[str, int]:
 
 
 def episode_samples(task: Task, keyframes: list[Keyframe]) -> list[tuple]:
-    """(goal, objects, mask, action, target) for each keyframe of one demonstration where the executor asks
-    for an action. The last keyframe is labelled ``done`` when the oracle, on that observation, has nothing
-    left to do (the demonstration ended on its own); otherwise it has no label and is left out."""
+    """(goal, objects, mask, action, target, retry) for each keyframe of one demonstration where the executor
+    asks for an action. The last keyframe is labelled ``done`` when the oracle, on that observation, has
+    nothing left to do (the demonstration ended on its own); otherwise it has no label and is left out.
+
+    ``retry`` marks the keyframes where the demonstration does again what it did before: those after a
+    failed primitive, and those whose label (primitive, target) for the same sub-goal object was already a
+    label earlier in the episode (a stack's top re-grasped after it slid off, a removed object placed
+    again). They are rare in the demonstrations and decide whether the planner stops too early; training
+    weights them (``TrainSettings.retry_weight``)."""
     graph = SceneGraph(task.objects)
     samples = []
+    seen: set[tuple] = set()
     for k, keyframe in enumerate(keyframes):
         observation = as_observation(keyframe)
         graph.update(observation)
@@ -181,7 +191,10 @@ def episode_samples(task: Task, keyframes: list[Keyframe]) -> list[tuple]:
         if following is None and oracle.next_action(ObservedScene(observation), result) is not None:
             continue
         name, target = label_of(following)
-        samples.append((*encode(observation, goal), ACTIONS.index(name), target))
+        key = (name, target, goal.kind, goal.primary)
+        retry = key in seen or (observation.result is not None and not observation.result.success)
+        seen.add(key)
+        samples.append((*encode(observation, goal), ACTIONS.index(name), target, retry))
     return samples
 
 
@@ -194,6 +207,6 @@ def planner_samples(root: Path | str, split: str) -> PlannerSamples:
             rows.extend(episode_samples(tasks[scene_id], keyframes))
     if not rows:
         raise DatasetFileError(f"{root}: no planner samples in split {split!r}")
-    goal, objects, mask, action, target = zip(*rows, strict=True)
+    goal, objects, mask, action, target, retry = zip(*rows, strict=True)
     return PlannerSamples(np.stack(goal), np.stack(objects), np.stack(mask), np.asarray(action, np.int64),
-                          np.asarray(target, np.int64))
+                          np.asarray(target, np.int64), np.asarray(retry, bool))

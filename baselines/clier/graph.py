@@ -63,8 +63,9 @@ class SceneGraph:
 
 
 def _on_side(observation: Observation, i: int, side: str) -> bool:
-    y = observation.objects[i].position[1]
-    return y < 0 if side == "left" else y > 0
+    """Whether object ``i``'s whole observed box is on the named half (as the move check and the oracle want)."""
+    state = observation.objects[i]
+    return state.aabb_max[1] < 0 if side == "left" else state.aabb_min[1] > 0
 
 
 def _rests_on(observation: Observation, top: int, bottom: int) -> bool:
@@ -78,7 +79,7 @@ def sub_goal(result: ExecutionResult, observation: Observation) -> SubGoal | Non
     """Narrow the executor's (sub-)goal to the object acted on now, from the agent's own observation.
 
     As in the authors' data preparation: a move_to of several objects becomes one object at a time (the
-    held one, else the first not yet on the side), a stack the lowest pair not yet resting on each other
+    held one, else the first not yet wholly on the side), a stack the lowest pair not yet resting on each other
     (the top pair once all rest). None for an answer or a failure.
     """
     if result.status == Status.SUBGOAL:

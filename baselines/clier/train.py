@@ -3,11 +3,13 @@
 Each module trains for a fixed number of epochs on the train split and keeps the weights of the epoch with
 the best validation metrics (program: exact match of the greedy program, ties broken by the exact match on
 val instructions with words hidden and unknown words inserted; planner: next-action accuracy, target
-included). Val holds the val split's instructions and, as train does, one more per family for each val scene
-drawn from the templates. Every ``save_every`` steps and at the end of each epoch the full training state (weights,
-optimiser, position, best so far) is written atomically to ``OUT/MODULE/train-state.pt``; a rerun of the
-same command continues from there and ends with the same bytes as an uninterrupted run. Batches come from
-a per-epoch permutation seeded by (seed, epoch), and the weights are initialised from the seed alone.
+included, ties broken by the same accuracy on the retry keyframes alone, which weigh ``retry_weight`` in
+the planner's loss). Val holds the val split's instructions and, as train does, one more per family for
+each val scene drawn from the templates. Every ``save_every`` steps and at the end of each epoch the full
+training state (weights, optimiser, position, best so far) is written atomically to
+``OUT/MODULE/train-state.pt``; a rerun of the same command continues from there and ends with the same
+bytes as an uninterrupted run. Batches come from a per-epoch permutation seeded by (seed, epoch), and the
+weights are initialised from the seed alone.
 """
 
 from __future__ import annotations
@@ -69,6 +71,7 @@ class TrainSettings:
     word_deletion: float = 0.05  # program: share of instruction words deleted in training
     frame_share: float = 0.25  # program: share of instructions whose frame words (no program value) are hidden ...
     frame_dropout: float = 0.5  # ... each with this chance
+    retry_weight: float = 4.0  # planner: loss weight of a retry keyframe (data.episode_samples), the others 1
 
 
 @dataclass
@@ -186,26 +189,38 @@ def planner_accuracy(model: ActionPlanner, samples: clier_data.PlannerSamples) -
     action_ok = action.argmax(-1).numpy() == samples.action
     untargeted = samples.target < 0
     target_ok = untargeted | (target.argmax(-1).numpy() == samples.target)
-    return {"val_next_action_accuracy": float(np.mean(action_ok & target_ok)),
-            "val_action_accuracy": float(np.mean(action_ok))}
+    right = action_ok & target_ok
+    done = samples.action == ACTIONS.index("done")
+    return {"val_next_action_accuracy": float(np.mean(right)),
+            "val_action_accuracy": float(np.mean(action_ok)),
+            "val_retry_next_action_accuracy": float(np.mean(right[samples.retry])) if samples.retry.any() else 1.0,
+            "val_retry_keyframes": int(samples.retry.sum()),
+            "val_early_done": int(np.sum((action.argmax(-1).numpy() == ACTIONS.index("done")) & ~done))}
 
 
 def _planner_setup(settings: TrainSettings) -> tuple[Callable[[], torch.nn.Module], Batches, dict]:
     train = clier_data.concatenate([clier_data.planner_samples(root, "train") for root in _datasets(settings)])
     val = clier_data.concatenate([clier_data.planner_samples(root, "val") for root in _datasets(settings)])
-    tensors = tuple(torch.from_numpy(a) for a in (train.goal, train.objects, train.mask, train.action, train.target))
+    weight = np.where(train.retry, settings.retry_weight, 1.0).astype(np.float32)
+    tensors = tuple(torch.from_numpy(a) for a in (train.goal, train.objects, train.mask, train.action, train.target,
+                                                  weight))
 
     def loss(model, batch):
-        goal, objects, mask, action, target = batch
+        goal, objects, mask, action, target, weight = batch
         action_logits, target_logits = model(goal, objects, mask)
         targeted = target >= 0
-        pointer = F.cross_entropy(target_logits[targeted], target[targeted]) if targeted.any() else 0.0
-        return F.cross_entropy(action_logits, action) + pointer
+        action_loss = (F.cross_entropy(action_logits, action, reduction="none") * weight).sum() / weight.sum()
+        if not targeted.any():
+            return action_loss
+        w = weight[targeted]
+        pointer = (F.cross_entropy(target_logits[targeted], target[targeted], reduction="none") * w).sum() / w.sum()
+        return action_loss + pointer
 
     card = {"actions": list(ACTIONS), "goal_features": list(GOAL_FEATURES), "object_features": list(OBJECT_FEATURES),
-            "train_examples": len(train), "val_examples": len(val)}
+            "train_examples": len(train), "val_examples": len(val), "train_retry_examples": int(train.retry.sum())}
     return (lambda: ActionPlanner(len(GOAL_FEATURES), len(OBJECT_FEATURES), len(ACTIONS)),
-            Batches(tensors, loss, lambda m: planner_accuracy(m, val), ("val_next_action_accuracy",)), card)
+            Batches(tensors, loss, lambda m: planner_accuracy(m, val),
+                    ("val_next_action_accuracy", "val_retry_next_action_accuracy")), card)
 
 
 def _perception_setups() -> dict:

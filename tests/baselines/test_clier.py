@@ -206,6 +206,42 @@ def test_planner_features_come_from_the_observation_alone(small_dataset):
     assert not (encode(observation, goal)[1] == encode(changed, goal)[1]).all()
 
 
+def test_every_done_label_has_the_goal_holding_in_the_planner_input(small_dataset):
+    """The oracle stops where the goal check holds on what it observes; the planner's ``goal_holds`` input is
+    that check on the same observation, so every ``done`` label comes with it set (and some others without)."""
+    from shopvrb2.baselines.clier.features import ACTIONS, GOAL_FEATURES
+
+    samples = clier_data.planner_samples(small_dataset, "train")
+    holds = samples.goal[:, GOAL_FEATURES.index("goal_holds")] == 1.0
+    done = samples.action == ACTIONS.index("done")
+    assert done.any() and holds[done].all()
+    assert not holds[~done].all()
+
+
+def test_a_keyframe_after_a_failed_primitive_is_a_retry(small_dataset):
+    """Retry keyframes (weighted in training) include those after a failed primitive; a clean one is not."""
+    tasks = {t.scene_id: t for t in clier_data.load_tasks(small_dataset, "train")}
+    scene_id, keyframes = next((k, v) for k, v in sorted(clier_data.load_demonstrations(small_dataset, "train").items())
+                               if tasks[k].program and len(v) > 3)
+    clean = clier_data.episode_samples(tasks[scene_id], keyframes)
+    failed = keyframes[2].model_copy(update={"result": keyframes[2].result.model_copy(update={"success": False})})
+    marked = clier_data.episode_samples(tasks[scene_id], [*keyframes[:2], failed, *keyframes[3:]])
+    assert not clean[2][5] and marked[2][5]
+    assert [s[5] for s in marked[3:]] == [s[5] for s in clean[3:]]
+
+
+def test_retry_weight_changes_the_trained_planner(small_dataset, tmp_path):
+    """The retry keyframes' loss weight reaches training (same seed, other weight: other bytes) when the
+    split has retries; the weighted loss stays deterministic (the test above)."""
+    samples = clier_data.planner_samples(small_dataset, "train")
+    if not samples.retry.any():
+        pytest.skip("this small split's demonstrations hold no retry")
+    train_module(_settings(small_dataset, "planner", epochs=1), tmp_path / "a")
+    train_module(_settings(small_dataset, "planner", epochs=1, retry_weight=1.0), tmp_path / "b")
+    assert ((tmp_path / "a" / "planner" / "model.safetensors").read_bytes()
+            != (tmp_path / "b" / "planner" / "model.safetensors").read_bytes())
+
+
 def test_gt_ablations_reach_the_agent_only_through_the_grants(small_dataset):
     """Without a grant the agent reads its own program; with the ``program`` grant it runs the granted
     ground-truth program and never loads its seq2seq; ``planner`` switches it to the oracle's planner."""
