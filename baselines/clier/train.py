@@ -4,7 +4,7 @@ Each module trains for a fixed number of epochs on the train split and keeps the
 the best validation metrics (program: exact match of the greedy program, ties broken by the exact match on
 val instructions with words hidden and unknown words inserted; planner: next-action accuracy, target
 included, ties broken by the same accuracy on the retry keyframes alone, which weigh ``retry_weight`` in
-the planner's loss). Val holds the val split's instructions and, as train does, one more per family for
+the planner's loss, then by the val log-likelihood of the labels, since the accuracies saturate). Val holds the val split's instructions and, as train does, one more per family for
 each val scene drawn from the templates. Every ``save_every`` steps and at the end of each epoch the full
 training state (weights, optimiser, position, best so far) is written atomically to
 ``OUT/MODULE/train-state.pt``; a rerun of the same command continues from there and ends with the same
@@ -182,10 +182,15 @@ def _program_setup(settings: TrainSettings) -> tuple[Callable[[], torch.nn.Modul
 
 
 def planner_accuracy(model: ActionPlanner, samples: clier_data.PlannerSamples) -> dict[str, float]:
-    """Next-action accuracy (the action, and its target where it has one) and action-only accuracy."""
+    """Next-action accuracy (the action, and its target where it has one), action-only accuracy, the same on
+    the retry keyframes, the early `done`s (a `done` where the label is not) and the log-likelihood of the labels."""
     with torch.no_grad():
         action, target = model(torch.from_numpy(samples.goal), torch.from_numpy(samples.objects),
                                torch.from_numpy(samples.mask))
+        targeted = torch.from_numpy(samples.target >= 0)
+        likelihood = -(F.cross_entropy(action, torch.from_numpy(samples.action)).item()
+                       + (F.cross_entropy(target[targeted], torch.from_numpy(samples.target)[targeted]).item()
+                          if targeted.any() else 0.0))
     action_ok = action.argmax(-1).numpy() == samples.action
     untargeted = samples.target < 0
     target_ok = untargeted | (target.argmax(-1).numpy() == samples.target)
@@ -195,7 +200,8 @@ def planner_accuracy(model: ActionPlanner, samples: clier_data.PlannerSamples) -
             "val_action_accuracy": float(np.mean(action_ok)),
             "val_retry_next_action_accuracy": float(np.mean(right[samples.retry])) if samples.retry.any() else 1.0,
             "val_retry_keyframes": int(samples.retry.sum()),
-            "val_early_done": int(np.sum((action.argmax(-1).numpy() == ACTIONS.index("done")) & ~done))}
+            "val_early_done": int(np.sum((action.argmax(-1).numpy() == ACTIONS.index("done")) & ~done)),
+            "val_log_likelihood": likelihood}
 
 
 def _planner_setup(settings: TrainSettings) -> tuple[Callable[[], torch.nn.Module], Batches, dict]:
@@ -220,7 +226,8 @@ def _planner_setup(settings: TrainSettings) -> tuple[Callable[[], torch.nn.Modul
             "train_examples": len(train), "val_examples": len(val), "train_retry_examples": int(train.retry.sum())}
     return (lambda: ActionPlanner(len(GOAL_FEATURES), len(OBJECT_FEATURES), len(ACTIONS)),
             Batches(tensors, loss, lambda m: planner_accuracy(m, val),
-                    ("val_next_action_accuracy", "val_retry_next_action_accuracy")), card)
+                    ("val_next_action_accuracy", "val_retry_next_action_accuracy", "val_log_likelihood")),
+            card)
 
 
 def _perception_setups() -> dict:
