@@ -15,7 +15,7 @@ goal holds now and still after ``STABLE_SECONDS`` more of simulated time with th
   ``REST_DRIFT`` over its last ``REST_WINDOW_SECONDS``;
 - answers count when every value is within the sensor's tolerance of the truth: a weight within
   :func:`~shopvrb2.sim.sensors.weight_tolerance_g` (3 σ of the default wrist scale plus its simulated bias,
-  about 6 g at 100 g and 3.3 % at 500 g), a stiffness within ``STIFFNESS_TOLERANCE`` (relative).
+  5.9 g at 100 g and 1.5 % at 500 g), a stiffness within ``STIFFNESS_TOLERANCE`` (relative).
 """
 
 from __future__ import annotations

@@ -47,19 +47,21 @@ class SqueezeSettings:
 #: this (bench/sensors.py, docs/performance.md "Sensors": 0.5 g over every catalog object).
 SIMULATED_BIAS_G = 0.5
 READING_SECONDS = 0.4  # the weigh primitive averages this long (shopvrb2.sim.primitives.WEIGH_SECONDS)
+TARE_SECONDS = 0.5  # the empty-hand zero is averaged this long at the start of an episode
 TOLERANCE_SIGMAS = 3.0
 
 
 def weighing_sigma_g(truth_g: float, noise: ScaleNoise = ScaleNoise()) -> float:
-    """Standard deviation (g) of one reading of ``truth_g`` grams: offset, averaged sample noise and gain."""
-    reading_n = noise.sample_std_n / math.sqrt(READING_SECONDS * PHYSICS_HZ)
-    reading_g = reading_n / GRAVITY * 1000.0
-    return math.sqrt(noise.offset_std_g**2 + reading_g**2 + (noise.gain_std * truth_g) ** 2)
+    """Standard deviation (g) of one reading of ``truth_g`` grams: offset, gain, and the averaged sample
+    noise of both the reading and the empty-hand tare it is taken against."""
+    samples = READING_SECONDS * PHYSICS_HZ, TARE_SECONDS * PHYSICS_HZ
+    averaged_g = [noise.sample_std_n / math.sqrt(n) / GRAVITY * 1000.0 for n in samples]
+    return math.sqrt(noise.offset_std_g**2 + sum(a**2 for a in averaged_g) + (noise.gain_std * truth_g) ** 2)
 
 
 def weight_tolerance_g(truth_g: float, noise: ScaleNoise = ScaleNoise()) -> float:
     """How far a weight answer may be from the truth: 3 σ of the default scale plus its simulated bias
-    (about 6 g at 100 g, 3.3 % at 500 g)."""
+    (5.9 g at 100 g, 1.5 % at 500 g)."""
     return TOLERANCE_SIGMAS * weighing_sigma_g(truth_g, noise) + SIMULATED_BIAS_G
 
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from shopvrb2.records import ObjectState, RobotState, Scene
 from shopvrb2.sim.robot import PHYSICS_HZ, MotionLimits, Robot
-from shopvrb2.sim.sensors import ScaleNoise, SqueezeSettings, WristScale
+from shopvrb2.sim.sensors import TARE_SECONDS, ScaleNoise, SqueezeSettings, WristScale
 from shopvrb2.world.assembly import World, build_scene_world
 from shopvrb2.world.staging import stage_scene, world_aabb
 
@@ -26,7 +26,6 @@ APPROACH_RADIUS = 0.015  # m: the grip site within this of a grasp point counts 
 START_SETTLE_STEPS = 4  # control steps before the first keyframe, so every contact is established
 DEFAULT_SCALE_NOISE, DEFAULT_SQUEEZE, DEFAULT_LIMITS = ScaleNoise(), SqueezeSettings(), MotionLimits()
 RAISED_GAP = 0.02  # m between a raised object's bottom and what is under it
-TARE_SECONDS = 0.5  # the empty-hand scale zero is averaged over this long at the start
 
 
 def support_height(boxes: list[tuple[np.ndarray, np.ndarray]], lo: np.ndarray, hi: np.ndarray) -> float:
