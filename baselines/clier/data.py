@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from shopvrb2.baselines.clier.features import ACTIONS, MAX_OBJECTS, encode
+from shopvrb2.baselines.clier.features import ACTIONS, TRAIN_SLOTS, encode
 from shopvrb2.baselines.clier.graph import SceneGraph, sub_goal
 from shopvrb2.baselines.oracle import ObservedScene
 from shopvrb2.errors import DatasetFileError, InvalidInputError
@@ -140,8 +140,8 @@ class PlannerSamples:
     """Stacked planner samples: inputs, the next recorded action and its target (-1: untargeted)."""
 
     goal: np.ndarray  # (S, G)
-    objects: np.ndarray  # (S, MAX_OBJECTS, F)
-    mask: np.ndarray  # (S, MAX_OBJECTS) bool
+    objects: np.ndarray  # (S, TRAIN_SLOTS, F)
+    mask: np.ndarray  # (S, TRAIN_SLOTS) bool
     action: np.ndarray  # (S,) int64
     target: np.ndarray  # (S,) int64
 
@@ -175,7 +175,7 @@ def episode_samples(task: Task, keyframes: list[Keyframe]) -> list[tuple]:
         graph.update(observation)
         result = graph.run(task.program)
         goal = sub_goal(result, observation)
-        if goal is None or len(observation.objects) > MAX_OBJECTS:
+        if goal is None or len(observation.objects) > TRAIN_SLOTS:  # stacked into fixed-size arrays
             continue
         following = keyframes[k + 1] if k + 1 < len(keyframes) else None
         if following is None and oracle.next_action(ObservedScene(observation), result) is not None:

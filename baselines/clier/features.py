@@ -15,7 +15,9 @@ from shopvrb2.baselines.clier.graph import GOAL_KINDS, SubGoal
 from shopvrb2.records import PRIMITIVES, Observation
 from shopvrb2.sim.simulation import support_height
 
-MAX_OBJECTS = 5
+#: object tokens of a training sample (the catalog's scenes have 4-5 objects); at run time a scene with more
+#: objects (the clutter level's 6-8) gets one token each: the encoder has no per-slot parameters
+TRAIN_SLOTS = 5
 #: the planner's output classes: the primitives, ``move_side`` (a move to the goal's table part) and ``done``
 ACTIONS = ("move", "move_side", "approach", "close_gripper", "open_gripper", "lift", "lower", "weigh", "squeeze", "done")
 TARGETED = frozenset({"move", "approach", "close_gripper", "lift", "lower", "weigh", "squeeze"})
@@ -30,10 +32,15 @@ PUT_DOWN_GAP, LANDED_GAP, OVER_TOLERANCE = 0.01, 0.04, 0.02  # m, as the oracle'
 FINGERS, ARM, TABLE = {-2, -3}, -4, -1
 
 
+def slots_for(observation: Observation) -> int:
+    """Object tokens for this keyframe: :data:`TRAIN_SLOTS`, or one per object where it has more."""
+    return max(TRAIN_SLOTS, len(observation.objects))
+
+
 def object_features(observation: Observation, goal: SubGoal) -> np.ndarray:
-    """(MAX_OBJECTS, len(OBJECT_FEATURES)) float32; absent objects are all zero."""
-    out = np.zeros((MAX_OBJECTS, len(OBJECT_FEATURES)), np.float32)
-    states = observation.objects[:MAX_OBJECTS]
+    """(slots_for(observation), len(OBJECT_FEATURES)) float32; absent objects are all zero."""
+    states = observation.objects
+    out = np.zeros((slots_for(observation), len(OBJECT_FEATURES)), np.float32)
     boxes = [(np.asarray(s.aabb_min), np.asarray(s.aabb_max)) for s in states]
     second = goal.secondary
     for i, s in enumerate(states):
@@ -71,6 +78,6 @@ def goal_features(observation: Observation, goal: SubGoal) -> np.ndarray:
 
 def encode(observation: Observation, goal: SubGoal) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(goal features, object features, object mask) for one keyframe."""
-    mask = np.zeros(MAX_OBJECTS, bool)
-    mask[:min(len(observation.objects), MAX_OBJECTS)] = True
+    mask = np.zeros(slots_for(observation), bool)
+    mask[:len(observation.objects)] = True
     return goal_features(observation, goal), object_features(observation, goal), mask

@@ -206,6 +206,31 @@ def test_planner_features_come_from_the_observation_alone(small_dataset):
     assert not (encode(observation, goal)[1] == encode(changed, goal)[1]).all()
 
 
+def test_the_planner_sees_and_targets_every_object_of_a_cluttered_scene(small_dataset):
+    """Training keyframes have at most 5 objects; a scene of 8 (the clutter level) gets 8 object tokens, and
+    the shipped planner points at the 8th when it is the one to weigh."""
+    from shopvrb2.baselines.clier.agent import Planner
+    from shopvrb2.baselines.clier.features import TRAIN_SLOTS, encode
+    from shopvrb2.baselines.clier.graph import SubGoal
+
+    keyframe = next(iter(clier_data.load_demonstrations(small_dataset, "train").values()))[0]
+    observation = clier_data.as_observation(keyframe)
+    objects = list(observation.objects)
+    while len(objects) < 8:  # copies of the first ones, moved along x so that nothing overlaps
+        o = objects[len(objects) - len(observation.objects)]
+        shift = 0.3 * (1 + len(objects) // len(observation.objects))
+        objects.append(o.model_copy(update={"index": len(objects), "position": (o.position[0] + shift, *o.position[1:]),
+                                            "aabb_min": (o.aabb_min[0] + shift, *o.aabb_min[1:]),
+                                            "aabb_max": (o.aabb_max[0] + shift, *o.aabb_max[1:])}))
+    cluttered = observation.model_copy(update={"objects": objects})
+    goal = SubGoal("measure_weight", 7, members=(7,))
+    _, tokens, mask = encode(cluttered, goal)
+    assert len(observation.objects) <= TRAIN_SLOTS and tokens.shape[0] == 8 and mask.all()
+    assert tokens[7].any() and tokens[7].tolist() != tokens[7 - len(observation.objects)].tolist()  # primary flag
+    action = Planner(SHIPPED / "planner")(cluttered, goal)
+    assert action.target == 7, action
+
+
 def test_gt_ablations_reach_the_agent_only_through_the_grants(small_dataset):
     """Without a grant the agent reads its own program; with the ``program`` grant it runs the granted
     ground-truth program and never loads its seq2seq; ``planner`` switches it to the oracle's planner."""
