@@ -11,8 +11,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from shopvrb2.baselines.oracle import ObservedScene
 from shopvrb2.programs import ExecutionResult, GraphObject, ProgramNode, Status, execute
 from shopvrb2.records import Observation, VisibleObject
+from shopvrb2.sim.checks import wholly_on_side
 
 
 @dataclass(frozen=True)
@@ -62,12 +64,6 @@ class SceneGraph:
         return execute(program, self.executor_graph())
 
 
-def _on_side(observation: Observation, i: int, side: str) -> bool:
-    """Whether object ``i``'s whole observed box is on the named half (as the move check and the oracle want)."""
-    state = observation.objects[i]
-    return state.aabb_max[1] < 0 if side == "left" else state.aabb_min[1] > 0
-
-
 def _rests_on(observation: Observation, top: int, bottom: int) -> bool:
     state = observation.objects[top]
     hand = {-2, -3}
@@ -92,7 +88,8 @@ def sub_goal(result: ExecutionResult, observation: Observation) -> SubGoal | Non
         return SubGoal("pick_up", targets[0], members=targets)
     if result.goal.startswith("move_to["):
         side = result.goal[len("move_to["):-1]
-        remaining = [t for t in targets if not _on_side(observation, t, side)]
+        view = ObservedScene(observation)  # the whole observed box on the half, as the move check and the oracle want
+        remaining = [t for t in targets if not wholly_on_side(view, t, side)]
         primary = held if held in targets else (remaining[0] if remaining else targets[-1])
         return SubGoal("move_to", primary, members=targets, side=side)
     pair = (targets[0], targets[1])

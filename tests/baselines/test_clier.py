@@ -232,10 +232,8 @@ def test_a_keyframe_after_a_failed_primitive_is_a_retry(small_dataset):
 
 def test_retry_weight_changes_the_trained_planner(small_dataset, tmp_path):
     """The retry keyframes' loss weight reaches training (same seed, other weight: other bytes) when the
-    split has retries; the weighted loss stays deterministic (the test above)."""
-    samples = clier_data.planner_samples(small_dataset, "train")
-    if not samples.retry.any():
-        pytest.skip("this small split's demonstrations hold no retry")
+    split's retries (the small split has some); the weighted loss stays deterministic (the test above)."""
+    assert clier_data.planner_samples(small_dataset, "train").retry.any()  # else the weight has nothing to act on
     train_module(_settings(small_dataset, "planner", epochs=1), tmp_path / "a")
     train_module(_settings(small_dataset, "planner", epochs=1, retry_weight=1.0), tmp_path / "b")
     assert ((tmp_path / "a" / "planner" / "model.safetensors").read_bytes()
