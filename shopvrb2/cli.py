@@ -518,6 +518,15 @@ def _one_line(exc: BaseException) -> str:
     return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
 
 
+def _exit_now(code: int) -> None:
+    """Exit with ``code`` once the error line is out, skipping the interpreter's teardown: a native library's
+    worker thread still alive at teardown aborted the process now and then ("terminate called without an
+    active exception", exit -6 instead of 2). Nothing is left to write: every output is written atomically."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 def main() -> None:
     """Console entry point: runs the app and turns known errors into one line and exit code 2."""
     try:
@@ -528,7 +537,7 @@ def main() -> None:
         if os.environ.get("SHOPVRB2_DEBUG"):
             raise
         err_console.print(f"[red]error:[/red] {_one_line(exc)}", highlight=False, soft_wrap=True)
-        sys.exit(2)
+        _exit_now(2)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
     except typer.Abort:
