@@ -464,6 +464,12 @@ def unexpressed_in_muble(scenes: list[Scene]) -> list[str]:
     nodes = sorted({n.type for s in scenes for n in s.program} - _MUBLE_NODES)
     if nodes:
         lines.append(f"program functions {', '.join(nodes)} are not in MuBlE's executor (model/program_executor.py)")
+    composed = sum(bool(s.goal and s.answer) for s in scenes)
+    if composed:
+        lines.append(f"{composed} composed episode{'s' if composed != 1 else ''} (a measurement, then an action: level 6): "
+                     "MuBlE's task is one action, so sequence.json's info.task holds the action part and "
+                     "info.shopvrb2.answer the measurement's answer (the program has both parts); MuBlE's own "
+                     "completion check scores only the action")
     if any(s.dataset != "shop-vrb2" for s in scenes):
         lines.append("object models outside SHOP-VRB2's catalog (ycb-vrb) have no .blend file in MuBlE's assets")
     if scenes:
@@ -516,10 +522,11 @@ def read_instructions(path: Path) -> list[MubleInstruction]:
                 nodes.append(_node_from_muble(j, node, nodes, where))
             last = nodes[-1]
             is_action = last.type in ("pick_up", "move_to", "stack")
+            queries = [n for n in nodes if n.type in ("query_weight", "query_stiffness")]
             template = str(item["template_id"])
-            task = {
+            task = {  # a composed program (level 6) has its queries' answer and its last part's goal
                 "instruction": str(item["instruction"]), "family": FAMILY_FROM_MUBLE.get(template, template),
-                "program": nodes, "answer": [] if is_action else list(last.values),
+                "program": nodes, "answer": list(queries[-1].values) if queries else [],
                 "goal": (f"{last.type}[{last.value}]" if last.value else last.type) if is_action else "",
                 "target": list(last.output) if is_action else [],
             }

@@ -134,7 +134,10 @@ def sequence_to_muble(scene: Scene, keyframes: list[Keyframe], outcome: int | No
         observations.append(_step(scene, k, reading, weights, gt=False, robot_gt=None, kept=kept))
         observations_gt.append(_step(scene, k, reading, weights, gt=True, robot_gt=robot_gt, kept=kept))
     paths = (source or {}).get("image_paths")
-    doc = {"info": {"image_filename": scene.image.path, "instruction": scene.instruction, "task": muble_task(scene)},
+    info = {"image_filename": scene.image.path, "instruction": scene.instruction, "task": muble_task(scene)}
+    if scene.goal and scene.answer:  # a composed task: MuBlE's task holds its action, ours keeps the answer
+        info["shopvrb2"] = {"answer": list(scene.answer)}
+    doc = {"info": info,
            "observations": observations, "observations_gt": observations_gt,
            "image_paths": paths if paths and len(paths) == len(steps)
            else [f"./{stem}/frame_{n:04d}.png" for n in range(len(steps))],

@@ -77,6 +77,23 @@ def test_gym_env_passes_check_env(generator):
     env.close()
 
 
+def test_the_gym_env_scores_a_query_as_the_evaluator_does(generator):
+    from shopvrb2.env import ANSWER, MAX_OBJECTS, ROBOT_FEATURES
+    from shopvrb2.sim.checks import answer_tolerance
+
+    scene = generator.make(4, 5, "train", next(t for t in builtin_templates() if t.family == "measure_weight_single"))
+    env = shopvrb2.make_env(scene)
+    obs, _ = env.reset(seed=2)
+    assert obs["robot"].shape == (ROBOT_FEATURES,), "position, orientation and opening: no force reading"
+    truth = scene.answer[0]
+    for value, reward in ((truth, 1.0), (truth + 2 * answer_tolerance(truth), 0.0)):
+        env.reset(seed=2)
+        action = {"primitive": ANSWER, "target": 0, "answer": np.full(MAX_OBJECTS, value), "answer_count": 1}
+        *_, got, terminated, _, info = env.step(action)
+        assert (got, terminated, info["success"]) == (reward, True, bool(reward))
+    env.close()
+
+
 def test_demonstrations_export_as_muble_sequence_json(small_dataset, tmp_path):
     import json
 

@@ -189,3 +189,79 @@ def test_a_composed_task_needs_the_answer_and_the_goal(level_dataset):
     assert truth.code == "task_failure", "the true answer alone does not do the action"
     said_done, _ = run_episode(sim, scene, InProcessAgent(Ends(done())), track="state", seed=1)
     assert said_done.code == "incorrect_answer"
+
+
+def _env_action(primitive: str, target: int, side: str) -> dict:
+    from shopvrb2.env import MAX_OBJECTS
+    from shopvrb2.records import PRIMITIVES
+
+    where = MAX_OBJECTS + ("left", "right").index(side) if side else target
+    return {"primitive": PRIMITIVES.index(primitive), "target": where, "answer": np.zeros(MAX_OBJECTS), "answer_count": 0}
+
+
+def _env_answer(values: list[float]) -> dict:
+    from shopvrb2.env import ANSWER, MAX_OBJECTS
+
+    padded = np.zeros(MAX_OBJECTS)
+    padded[:len(values)] = values
+    return {"primitive": ANSWER, "target": 0, "answer": padded, "answer_count": len(values)}
+
+
+def test_the_gym_env_rewards_a_composed_task_for_the_answer_with_the_goal(level_dataset):
+    import shopvrb2
+    from shopvrb2.generators.demonstrations import demonstrate
+    from shopvrb2.sim.simulation import Simulation
+    from shopvrb2.world.assembly import build_world
+
+    scene = next(s for s in load_episodes(level_dataset, "long_horizon", images=False) if s.family.endswith("_then_stack"))
+    env = shopvrb2.make_env(scene)
+    env.reset(seed=1)
+    *_, terminated, _, info = env.step(_env_answer(list(scene.answer)))
+    assert terminated and not info["success"], "the true answer alone does not do the action"
+
+    demo = demonstrate(Simulation(build_world(scene.dataset)), scene, seed=1)
+    obs, _ = env.reset(seed=1)
+    for keyframe in demo.keyframes[1:]:
+        obs, reward, terminated, _, _ = env.step(_env_action(keyframe.action.primitive, keyframe.action.target,
+                                                              keyframe.action.side))
+        assert reward == 0.0 and not terminated, "the goal alone does not finish a composed task"
+    weighed = [int(i) for i in scene.program[[n.type for n in scene.program].index("query_weight")].output]
+    measured = [float(obs["objects"][i, 17]) for i in weighed]  # column 17: the measured weight
+    assert all(m > 0 for m in measured), "the demonstration weighed the queried object"
+    _, reward, terminated, _, _ = env.step(_env_answer(measured))
+    assert terminated and reward == 1.0
+    env.close()
+
+
+def test_the_gym_env_holds_a_cluttered_scene(level_dataset):
+    import shopvrb2
+
+    scene = max(load_episodes(level_dataset, "clutter", images=False), key=lambda s: len(s.objects))
+    env = shopvrb2.make_env(scene)
+    obs, _ = env.reset(seed=0)
+    assert len(scene.objects) >= 6 and obs["objects"][:, -1].sum() == len(scene.objects)
+    env.close()
+
+
+def test_a_composed_task_exports_to_muble_with_both_parts_and_imports_back(level_dataset, tmp_path):
+    from shopvrb2.generators.demonstrations import demonstrate
+    from shopvrb2.io.convert import export_muble
+    from shopvrb2.io.muble import read_instructions
+    from shopvrb2.io.muble_sequences import sequence_to_muble
+    from shopvrb2.sim.simulation import Simulation
+    from shopvrb2.world.assembly import build_world
+
+    report = export_muble(level_dataset, "long_horizon", tmp_path, include_private=True)
+    assert any(line.startswith("2 composed episodes") for line in report.unexpressed), report.unexpressed
+    scenes = {s.instruction: s for s in load_episodes(level_dataset, "long_horizon", images=False)}
+    back = read_instructions(tmp_path / "long_horizon_instructions.json")
+    assert len(back) == len(scenes)
+    for item in back:
+        scene = scenes[item.task["instruction"]]
+        assert (item.task["answer"], item.task["goal"], item.task["target"]) == (scene.answer, scene.goal, scene.target)
+
+    scene = next(iter(scenes.values()))
+    demo = demonstrate(Simulation(build_world(scene.dataset)), scene, seed=1)
+    doc, _, _ = sequence_to_muble(scene, demo.keyframes)
+    assert doc["info"]["task"]["task"].startswith(scene.goal.split("[")[0]) and \
+        doc["info"]["shopvrb2"]["answer"] == scene.answer
