@@ -107,6 +107,20 @@ def resampled_pairs(root: Path | str, split: str, seed: int) -> list[tuple[str, 
     return pairs
 
 
+PARAPHRASES = Path(__file__).with_name("paraphrases.yaml")
+
+
+def paraphrased_pairs(root: Path | str, split: str, seed: int, path: Path = PARAPHRASES) -> list[tuple[str, list[str]]]:
+    """One more (instruction, program tokens) pair per scene of a public split: its task re-worded with one
+    of CLIER's own paraphrase frames (``paraphrases.yaml``; a family without frames there is skipped),
+    seeded by (seed, scene position)."""
+    from shopvrb2.generators.phrasings import heldout_phrasings, rephrase
+
+    families = heldout_phrasings(str(path))["texts"]
+    return [(rephrase(t.family, t.program, seed, k, path=str(path), synonyms=False), nodes_to_strings(t.program))
+            for k, t in enumerate(load_tasks(root, split)) if t.family in families]
+
+
 def load_demonstrations(root: Path | str, split: str) -> dict[str, list[Keyframe]]:
     """The public demonstration keyframes of ``split`` (without images) by scene id, in step order."""
     root = Path(root)

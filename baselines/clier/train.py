@@ -66,6 +66,7 @@ class TrainSettings:
     threads: int = 1
     save_every: int = 50
     resample: bool = True  # program: add instructions re-drawn from the templates for the train scenes
+    paraphrase: bool = True  # program: add one re-wording per train scene with CLIER's own frames (paraphrases.yaml)
     word_dropout: float = 0.15  # program: share of instruction words replaced by <UNK> in training
     unk_insertion: float = 0.3  # program: chance of inserting a run of 1-4 <UNK>s, twice per instruction
     word_deletion: float = 0.05  # program: share of instruction words deleted in training
@@ -140,6 +141,8 @@ def _program_pairs(settings: TrainSettings, split: str) -> list[tuple[str, list[
         pairs += clier_data.program_pairs(root, split)
         if settings.resample:
             pairs += clier_data.resampled_pairs(root, split, settings.seed)
+        if settings.paraphrase and split == "train":
+            pairs += clier_data.paraphrased_pairs(root, split, settings.seed)
     return pairs
 
 

@@ -91,6 +91,34 @@ def test_the_normaliser_splits_plurals_learned_from_the_training_texts():
     assert value_words(pairs) == {"red", "blue"}  # 'lift', 'the', 'mug' carry no value of these programs
 
 
+def _frame_words(frame: str) -> set[str]:
+    import re
+
+    return set(re.findall(r"[a-z]+", re.sub(r"<[A-Z0-9]+>", " ", frame).lower()))
+
+
+def test_the_paraphrase_augmentation_leaves_the_heldout_phrasings_unseen(small_dataset):
+    """CLIER's own training frames widen its reader without touching the held-out measure: none is a held-out
+    frame, none uses a word that only the held-out frames use, and none brings a synonym."""
+    from shopvrb2.generators.phrasings import heldout_phrasings
+    from shopvrb2.generators.templates import builtin_templates
+
+    own = heldout_phrasings(str(clier_data.PARAPHRASES))
+    heldout = heldout_phrasings()["texts"]
+    template_words = set().union(*(_frame_words(t) for template in builtin_templates(("stiffness",))
+                                   for t in template.texts))
+    heldout_only = set().union(*(_frame_words(t) for frames in heldout.values() for t in frames)) - template_words
+    assert own["synonyms"] == {} and set(own["texts"]) == set(heldout)
+    for family, frames in own["texts"].items():
+        assert not set(frames) & set(heldout[family]), family
+        for frame in frames:
+            assert not _frame_words(frame) & heldout_only, (frame, _frame_words(frame) & heldout_only)
+    tasks = clier_data.load_tasks(small_dataset, "train")
+    pairs = clier_data.paraphrased_pairs(small_dataset, "train", seed=0)
+    assert [program for _, program in pairs] == [clier_data.nodes_to_strings(t.program) for t in tasks]
+    assert all(text != t.instruction for (text, _), t in zip(pairs, tasks, strict=True))
+
+
 def test_a_program_card_of_another_normaliser_is_refused(small_dataset, tmp_path):
     train_module(_settings(small_dataset, "program", epochs=1), tmp_path)
     path = tmp_path / "program" / "card.json"
