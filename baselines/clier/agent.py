@@ -176,7 +176,9 @@ class ClierAgent:
             return action
         if action.primitive not in ("move", "approach"):  # the other primitives act on what is held or approached
             return primitive(action.primitive)
+        retries = self.scene.retries
         estimate = self.scene.estimate(action.target)
+        self.stats["retry_offset"] += self.scene.retries - retries
         return give_up("recognition_error") if estimate is None else primitive(action.primitive, estimate=estimate)
 
 

@@ -5,8 +5,16 @@ the ground truth they open) into ``VisibleObject``s (fixed at the first keyframe
 that the program executor and the planner run unchanged. What the state track reports as flags comes
 from the agent's own action history and geometry: ``approached`` after a successful approach, held after
 a successful close, ``raised`` after a lift, ``gripper_over`` from the grip site above the perceived
-footprint, contacts from the perceived boxes. Measurements attach to the held object's track. Targets
+footprint, contacts from the perceived boxes; after a move over an object with one held, the held object
+is where the controller puts it (its origin over the target's estimate). Measurements attach to the held object's track. Targets
 leave as ``TargetEstimate``s of the tracked pose.
+
+A grasp that closes on nothing (``grasp_missed``) says the estimate of that object is off: the perceived
+pose is the same from the same view, so an approach to it again would repeat the miss. The next approaches
+of that object search around it instead: the k-th miss shifts its estimate by ``RETRY_OFFSETS[k - 1]``
+(metres along the camera's line of sight to the object, and across it; the line of sight is where a
+pose from one view errs most). The planner's choice of primitive and target is untouched; ``retries``
+counts the estimates sent shifted.
 """
 
 from __future__ import annotations
@@ -20,6 +28,9 @@ from shopvrb2.baselines.clier.perception.tracking import Tracker
 from shopvrb2.records import EpisodeInfo, ObjectState, Observation, TargetEstimate, VisibleObject
 
 ON_TABLE_M, CONTACT_M = 0.012, 0.015
+#: (along the line of sight, across it) in m, for the approaches after the 1st, 2nd, ... missed grasp of an object
+RETRY_OFFSETS = ((0.015, 0.0), (-0.015, 0.0), (0.0, 0.015), (0.0, -0.015), (0.03, 0.0), (-0.03, 0.0),
+                 (0.0, 0.03), (0.0, -0.03))
 
 
 def _overlap(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> bool:
@@ -49,6 +60,8 @@ class VisionScene:
         self.approached: int | None = None
         self.raised = False
         self.poses: list[Pose] = []
+        self.misses: dict[int, int] = {}  # missed grasps per object
+        self.retries = 0  # estimates sent shifted by RETRY_OFFSETS
 
     # --- what is seen ----------------------------------------------------------------------------
     def _detect(self, observation: Observation) -> list[Detection]:
@@ -100,11 +113,15 @@ class VisionScene:
         if name == "approach":
             self.approached = self._target_of(action.estimate) if result.success else None
             return
+        if name == "close_gripper" and result.reason == "grasp_missed" and self.approached is not None:
+            self.misses[self.approached] = self.misses.get(self.approached, 0) + 1
         if name == "close_gripper" and result.success and self.approached is not None:
             self.tracker.grasp(self.approached, observation.robot.eef_position)
         elif name == "open_gripper" or result.reason in ("object_dropped", "nothing_held"):
             self.tracker.grasp(None, observation.robot.eef_position)
             self.raised = False
+        if name == "move" and result.success and action.estimate is not None:  # the carried object is over it
+            self.tracker.carried_over(action.estimate.position[:2], observation.robot.eef_position)
         if name == "lift" and result.success:
             self.raised = self.tracker.held is not None
         elif name == "lower":
@@ -157,4 +174,17 @@ class VisionScene:
             return None
         obj = next((o for o in self.objects if o.index == index), None)
         name = obj.name if obj else ""
-        return self.poses[index].estimate(name, round_shape=obj is not None and obj.shape in ROUND_SHAPES)
+        pose = self.poses[index]
+        misses = self.misses.get(index, 0)
+        if misses and index != self.tracker.held:
+            pose = self._shifted(pose, RETRY_OFFSETS[(misses - 1) % len(RETRY_OFFSETS)])
+            self.retries += 1
+        return pose.estimate(name, round_shape=obj is not None and obj.shape in ROUND_SHAPES)
+
+    def _shifted(self, pose: Pose, offset: tuple[float, float]) -> Pose:
+        """``pose`` moved by ``offset`` (along the camera's line of sight to it, across it)."""
+        xy = np.asarray(pose.position[:2])
+        view = xy - np.asarray(self.camera.position[:2])
+        view /= max(float(np.linalg.norm(view)), 1e-9)
+        moved = xy + offset[0] * view + offset[1] * np.array([-view[1], view[0]])
+        return Pose((float(moved[0]), float(moved[1]), pose.position[2]), pose.yaw, pose.size)

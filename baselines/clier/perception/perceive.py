@@ -1,8 +1,9 @@
 """One keyframe's perception: segment, then per instance the attributes and the pose.
 
 Opaque objects take the geometric pose of :mod:`pose` (depth); a glass object, or one whose mask sees
-through to the table, takes its position where the ray through the attribute network's predicted bottom-centre
-pixel meets the table, and its box from the network's regressed extent. Objects stand on the table: a
+through to the table, takes its position from its silhouette (:func:`~.pose.silhouette_position`: the mask's
+bottom edge on the table, half its width beyond), and its box from the attribute network's regressed
+extent. Objects stand on the table: a
 detection whose centre lies outside the table top (a fixture beyond its far edge) is dropped.
 """
 
@@ -22,6 +23,7 @@ from shopvrb2.baselines.clier.perception.pose import (
     Pose,
     estimate_pose,
     ray_to_table,
+    silhouette_position,
 )
 from shopvrb2.baselines.clier.perception.segmentation import SegmentationNet, segment
 from shopvrb2.records import Camera
@@ -69,8 +71,8 @@ class Perception:
             round_shape = attrs["shape"] in ROUND_SHAPES
             pose = None if see_through else estimate_pose(points, inst.mask, camera.position[:2] if round_shape else None)
             if pose is None:
-                u, v = projected_pixel(regressed[k], c.box)
-                x, y = ray_to_table(camera, u, v)
+                xy = silhouette_position(camera, inst.mask)
+                x, y = xy if xy is not None else ray_to_table(camera, *projected_pixel(regressed[k], c.box))
                 box = tuple(float(max(b, 0.05)) / 10 for b in regressed[k][2:])
                 pose = Pose((x, y, 0.0), 0.0, box)
             if np.all(np.asarray(pose.position[:2]) >= TABLE_LO) and np.all(np.asarray(pose.position[:2]) <= TABLE_HI):

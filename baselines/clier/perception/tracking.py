@@ -1,9 +1,15 @@
 """Identities across keyframes: each object keeps the index it got on the first keyframe.
 
 Detections are matched to tracks by the Hungarian algorithm on the x-y distance to each track's predicted
-position (a name that differs costs extra). The held object's prediction moves with the gripper, so it
-stays itself while carried; a track without a match (hidden by the arm) keeps its last pose. Attributes are
-those of the track's largest sighting. Detections that match no track after the first keyframe are left
+position (a name that differs costs extra). The held object moves with the gripper: its pose is the grip
+site plus its offset at the grasp, matched or not (seen through the fingers and lifted, its sighting is
+worse than that); a track without a match (hidden by the arm) keeps its last pose. Objects stand
+still unless the robot moves them, so a track not held takes a matched detection's pose only when the
+detection looks whole: at least ``WHOLE_SHARE`` of the largest area the track was seen with since it last
+moved, and not ``MERGED_M`` taller than the track (the arm, or the object carried over it, hides part of it
+or merges with it; such a sighting would move the object where it is not). After a release or a drop, the
+track is loose: its next sighting that is not a fragment is taken whatever it looks like. Attributes are those of the track's
+largest sighting. Detections that match no track after the first keyframe are left
 out (the scene's objects are fixed when the instruction is given), and so are the first keyframe's
 fragments of under ``MIN_NEW_PIXELS`` pixels.
 """
@@ -21,6 +27,8 @@ from shopvrb2.baselines.clier.perception.pose import Pose
 GATE_M = 0.10
 MIN_NEW_PIXELS = 80  # an object of the scene is seen whole at the first keyframe; smaller blobs are fragments
 NAME_COST_M = 0.05
+WHOLE_SHARE = 0.6
+MERGED_M = 0.03
 
 
 @dataclass
@@ -32,6 +40,7 @@ class Track:
     attributes: dict[str, str]
     area: int
     seen: bool = True
+    whole_area: int = 0  # the largest area seen since the object last moved (0: loose, take any sighting)
 
 
 class Tracker:
@@ -47,15 +56,34 @@ class Tracker:
         self.tracks = [Track(i, p, dict(a), 0) for i, (p, a) in enumerate(zip(poses, attributes, strict=True))]
 
     def grasp(self, index: int | None, eef: tuple[float, float, float]) -> None:
-        """The gripper took ``index`` (None: released)."""
+        """The gripper took ``index`` (None: released; what it held is loose)."""
+        if self.held is not None and self.held != index and self.held < len(self.tracks):
+            self.tracks[self.held].whole_area = 0
         self.held = index
         known = index is not None and index < len(self.tracks)
         self._grip = np.asarray(self.tracks[index].pose.position) - np.asarray(eef) if known else None
+
+    def carried_over(self, xy: tuple[float, float], eef: tuple[float, float, float]) -> None:
+        """A move with the held object over an estimated position succeeded: the controller puts the carried
+        object's origin over it, so that is where the held object now is (a held object swings in the
+        fingers as it is lifted, which the offset taken at the grasp does not know)."""
+        if self.held is None or self._grip is None:
+            return
+        self._grip[:2] = np.asarray(xy[:2], dtype=np.float64) - np.asarray(eef[:2], dtype=np.float64)
 
     def _predicted(self, track: Track, eef: np.ndarray) -> np.ndarray:
         if track.index == self.held and self._grip is not None:
             return eef + self._grip
         return np.asarray(track.pose.position)
+
+    def _whole(self, track: Track, detection: Detection) -> bool:
+        """Whether ``detection`` may move ``track`` (see the module docstring)."""
+        if track.index == self.held:
+            return self._grip is None
+        if track.whole_area == 0:  # loose: any sighting but a fragment
+            return int(detection.mask.sum()) >= MIN_NEW_PIXELS
+        merged = detection.pose.size[2] > track.pose.size[2] + MERGED_M
+        return int(detection.mask.sum()) >= WHOLE_SHARE * track.whole_area and not merged
 
     def update(self, detections: list[Detection], eef: tuple[float, float, float]) -> list[Track]:
         """Take one keyframe's detections; return the tracks in index order."""
@@ -63,7 +91,8 @@ class Tracker:
         if not self.tracks:
             whole = [d for d in detections if d.mask.sum() >= MIN_NEW_PIXELS]
             ordered = sorted(whole, key=lambda d: (round(d.pose.position[1], 3), d.pose.position[0]))
-            self.tracks = [Track(i, d.pose, dict(d.attributes), int(d.mask.sum())) for i, d in enumerate(ordered)]
+            self.tracks = [Track(i, d.pose, dict(d.attributes), int(d.mask.sum()), whole_area=int(d.mask.sum()))
+                           for i, d in enumerate(ordered)]
             return self.tracks
         cost = np.full((len(self.tracks), max(1, len(detections))), 1e3)
         for i, track in enumerate(self.tracks):
@@ -77,13 +106,16 @@ class Tracker:
                 if cost[i, j] <= GATE_M + NAME_COST_M:
                     matched.add(i)
                     track, d = self.tracks[i], detections[j]
-                    track.pose, track.seen = d.pose, True
+                    track.seen = True
+                    if self._whole(track, d):
+                        track.pose = d.pose
+                        track.whole_area = max(track.whole_area, int(d.mask.sum()))
                     if d.mask.sum() > track.area:
                         track.attributes, track.area = dict(d.attributes), int(d.mask.sum())
         for i, track in enumerate(self.tracks):
             if i not in matched:
                 track.seen = False
-                if track.index == self.held and self._grip is not None:
-                    p = eef + self._grip
-                    track.pose = Pose((float(p[0]), float(p[1]), float(p[2])), track.pose.yaw, track.pose.size)
+            if track.index == self.held and self._grip is not None:
+                p = eef + self._grip
+                track.pose = Pose((float(p[0]), float(p[1]), float(p[2])), track.pose.yaw, track.pose.size)
         return self.tracks
