@@ -5,7 +5,8 @@ the ground truth they open) into ``VisibleObject``s (fixed at the first keyframe
 that the program executor and the planner run unchanged. What the state track reports as flags comes
 from the agent's own action history and geometry: ``approached`` after a successful approach, held after
 a successful close, ``raised`` after a lift, ``gripper_over`` from the grip site above the perceived
-footprint, contacts from the perceived boxes; after a move over an object with one held, the held object
+footprint, contacts from the perceived boxes (one on the other, or one's bottom inside the other's
+height: a container); after a successful lower the held object's bottom is at its support's top; after a move over an object with one held, the held object
 is where the controller puts it (its origin over the target's estimate). Measurements attach to the held object's track. Targets
 leave as ``TargetEstimate``s of the tracked pose.
 
@@ -35,6 +36,14 @@ RETRY_OFFSETS = ((0.015, 0.0), (-0.015, 0.0), (0.0, 0.015), (0.0, -0.015), (0.03
 
 def _overlap(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> bool:
     return bool(np.all(a[0][:2] < b[1][:2]) and np.all(b[0][:2] < a[1][:2]))
+
+
+def _stacked(lo: float, hi: float, lo_j: float, hi_j: float) -> bool:
+    """Whether two objects whose footprints overlap touch, from their heights: one's bottom at the other's
+    top, or one's bottom inside the other's height (a can in a bowl: a container's box is not its floor)."""
+    on = abs(lo - hi_j) < CONTACT_M or abs(lo_j - hi) < CONTACT_M
+    inside = lo_j + CONTACT_M < lo < hi_j or lo + CONTACT_M < lo_j < hi
+    return on or inside
 
 
 def _pose_of_state(state: ObjectState, bbox: tuple[float, float, float] | None) -> Pose:
@@ -126,9 +135,23 @@ class VisionScene:
             self.raised = self.tracker.held is not None
         elif name == "lower":
             self.raised = False
+            if result.success:
+                self._lowered(observation)
         self.approached = None
         if result.measured and result.value is not None and self.tracker.held is not None:
             (self.weight if result.measured == "weight" else self.stiffness)[self.tracker.held] = result.value
+
+    def _lowered(self, observation: Observation) -> None:
+        """After a successful lower the held object stands on what is under it (the controller lowers until
+        it touches its support): its bottom goes to the highest perceived top under its footprint, the
+        table's 0 where none is (as the controller finds the support)."""
+        held = self.tracker.held
+        if held is None or held >= len(self.poses):
+            return
+        lo, hi = self.poses[held].aabb
+        tops = [float(b[1][2]) for j, b in enumerate(p.aabb for p in self.poses)
+                if j != held and np.all(b[0][:2] < hi[:2]) and np.all(b[1][:2] > lo[:2])]
+        self.tracker.lowered_to(max(tops, default=0.0), observation.robot.eef_position)
 
     def _target_of(self, estimate: TargetEstimate | None) -> int | None:
         if estimate is None or not self.poses:
@@ -157,7 +180,7 @@ class VisionScene:
             if not (i == held and self.raised) and lo[2] < ON_TABLE_M:
                 touching.append(-1)
             for j, (lo_j, hi_j) in enumerate(boxes):
-                if j != i and _overlap(boxes[i], boxes[j]) and (abs(lo[2] - hi_j[2]) < CONTACT_M or abs(lo_j[2] - hi[2]) < CONTACT_M):
+                if j != i and _overlap(boxes[i], boxes[j]) and _stacked(lo[2], hi[2], lo_j[2], hi_j[2]):
                     touching.append(j)
             w, z = np.cos(pose.yaw / 2), np.sin(pose.yaw / 2)
             out.append(ObjectState(index=i, position=pose.position, orientation=(float(w), 0.0, 0.0, float(z)),

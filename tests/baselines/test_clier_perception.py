@@ -147,3 +147,103 @@ def test_the_vision_agent_runs_episodes_through_the_real_evaluator(small_dataset
         camera.close()
     assert all(r.code != "agent_crash" for r in results), [r.detail for r in results]
     assert sum(r.success for r in results) >= 1, [(r.code, r.detail) for r in results]
+
+
+def _first_frame(sim, scene):
+    """The first keyframe the evaluator sends for ``scene`` (camera as sent, no grants)."""
+    scene = _sent(scene)
+    sim.reset(scene, 0)
+    camera = KeyframeCamera(sim, 320, 240)
+    try:
+        observation = observe(sim, "vision", 0, None, None, camera, (), np.random.default_rng(0))
+    finally:
+        camera.close()
+    return scene, observation
+
+
+def test_see_through_objects_are_placed_from_their_silhouette(small_dataset, sim, perception):
+    """Glass objects (depth sees the table through them) take their position from the mask's bottom edge on
+    the table: within 2 cm of the truth in the median on fresh keyframes (the regressed bottom-centre pixel
+    it replaced put wine glasses a median 3.9 cm off)."""
+    errors = []
+    for split in ("train", "val", "test"):
+        for scene in load_episodes(small_dataset, split):
+            scene, observation = _first_frame(sim, scene)
+            found = perception.frame(scene.camera, observation.rgb, observation.depth)
+            for i, o in enumerate(scene.objects):
+                if o.material != "glass" or not found:
+                    continue
+                truth = sim.pose(i)[0][:2]
+                errors.append(min(float(np.linalg.norm(np.asarray(d.pose.position[:2]) - truth)) for d in found))
+    assert len(errors) >= 5, errors
+    assert np.median(errors) <= 0.02, errors
+
+
+def test_the_tracker_keeps_an_object_that_is_only_partly_seen(small_dataset, sim, perception):
+    """An object not held keeps its pose when a sighting is a part of it (the arm over it) or taller than it
+    (merged with what is carried over it); a whole sighting moves it; once released it is loose and takes
+    its next sighting; a carried move re-anchors the held object over the target."""
+    from dataclasses import replace
+
+    from shopvrb2.baselines.clier.perception.pose import Pose
+    from shopvrb2.baselines.clier.perception.tracking import MIN_NEW_PIXELS, WHOLE_SHARE, Tracker
+
+    scene, observation = _first_frame(sim, load_episodes(small_dataset, "train")[0])
+    found = perception.frame(scene.camera, observation.rgb, observation.depth)
+    tracker = Tracker()
+    eef = observation.robot.eef_position
+    tracks = tracker.update(found, eef)
+    big = max(tracks, key=lambda t: t.area)
+    assert big.area * WHOLE_SHARE > MIN_NEW_PIXELS
+    detection = next(d for d in found if int(d.mask.sum()) == big.area)
+    start = big.pose.position
+
+    def moved(d, dx, mask=None, dz=0.0):
+        p = d.pose
+        return replace(d, mask=d.mask if mask is None else mask,
+                       pose=Pose((p.position[0] + dx, p.position[1], p.position[2]), p.yaw,
+                                 (p.size[0], p.size[1], p.size[2] + dz)))
+
+    part = detection.mask.copy()
+    rows = np.nonzero(part.any(axis=1))[0]
+    part[rows[len(rows) // 2]:] = False  # its lower half hidden
+    others = [d for d in found if d is not detection]
+    assert tracker.update([*others, moved(detection, 0.04, part)], eef)[big.index].pose.position == start
+    assert tracker.update([*others, moved(detection, 0.04, dz=0.06)], eef)[big.index].pose.position == start
+    whole = tracker.update([*others, moved(detection, 0.02)], eef)[big.index].pose.position
+    assert whole[0] == pytest.approx(start[0] + 0.02)
+    tracker.grasp(big.index, eef)
+    over = (start[0] + 0.03, start[1])  # where a carried move put it
+    tracker.carried_over(over, (eef[0] + 0.1, eef[1], eef[2] + 0.1))
+    held = tracker.update(others, (eef[0] + 0.1, eef[1], eef[2] + 0.1))[big.index].pose.position
+    assert held[:2] == pytest.approx(over)
+    tracker.grasp(None, eef)  # released: loose, the next sighting that is not a fragment is taken
+    assert tracker.update([*others, moved(detection, 0.05, part)], eef)[big.index].pose.position[0] == pytest.approx(start[0] + 0.05)
+
+
+def test_a_missed_grasp_makes_the_next_approach_search_around_the_estimate(small_dataset, sim, perception):
+    """After close_gripper reports ``grasp_missed``, the approached object's estimates are shifted by the
+    retry offsets (never the identical estimate again from the same view), and the agent counts them."""
+    from shopvrb2.baselines.clier.vision import RETRY_OFFSETS
+    from shopvrb2.evaluator.protocol import primitive
+    from shopvrb2.records import PrimitiveResult
+
+    scene, observation = _first_frame(sim, load_episodes(small_dataset, "train")[0])
+    view = VisionScene(episode_info(scene, "vision", 0, Budgets()), perception, ())
+    view.states(observation)
+    first = view.estimate(0)
+    approached = observation.model_copy(update={"last_action": primitive("approach", estimate=first),
+                                                "result": PrimitiveResult(success=True)})
+    view.states(approached)
+    sent = {first.position}
+    for _ in range(len(RETRY_OFFSETS)):
+        missed = observation.model_copy(update={"last_action": primitive("close_gripper"),
+                                                "result": PrimitiveResult(success=False, reason="grasp_missed")})
+        view.states(missed)
+        shifted = view.estimate(0)
+        assert shifted.position not in sent
+        assert 0.01 <= float(np.linalg.norm(np.subtract(shifted.position[:2], first.position[:2]))) <= 0.035
+        sent.add(shifted.position)
+        view.states(observation.model_copy(update={"last_action": primitive("approach", estimate=shifted),
+                                                   "result": PrimitiveResult(success=True)}))
+    assert view.misses == {0: len(RETRY_OFFSETS)} and view.retries == len(RETRY_OFFSETS)

@@ -71,6 +71,12 @@ class Tracker:
             return
         self._grip[:2] = np.asarray(xy[:2], dtype=np.float64) - np.asarray(eef[:2], dtype=np.float64)
 
+    def lowered_to(self, bottom: float, eef: tuple[float, float, float]) -> None:
+        """A lower of the held object succeeded: it stands on its support, its bottom at ``bottom``."""
+        if self.held is None or self._grip is None:
+            return
+        self._grip[2] = bottom - float(eef[2])
+
     def _predicted(self, track: Track, eef: np.ndarray) -> np.ndarray:
         if track.index == self.held and self._grip is not None:
             return eef + self._grip
