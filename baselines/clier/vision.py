@@ -14,7 +14,9 @@ A grasp that closes on nothing (``grasp_missed``) says the estimate of that obje
 pose is the same from the same view, so an approach to it again would repeat the miss. The next approaches
 of that object search around it instead: the k-th miss shifts its estimate by ``RETRY_OFFSETS[k - 1]``
 (metres along the camera's line of sight to the object, and across it; the line of sight is where a
-pose from one view errs most). The planner's choice of primitive and target is untouched; ``retries``
+pose from one view errs most). A round object that dropped from the grasp (a mug held near its handle,
+whose side its round pose does not know) is approached next with its yaw turned by ``RETRY_TURN`` per
+drop, so the controller picks other grip points around it. The planner's choice of primitive and target is untouched; ``retries``
 counts the estimates sent shifted.
 """
 
@@ -30,6 +32,8 @@ from shopvrb2.records import EpisodeInfo, ObjectState, Observation, TargetEstima
 
 ON_TABLE_M, CONTACT_M = 0.012, 0.015
 #: (along the line of sight, across it) in m, for the approaches after the 1st, 2nd, ... missed grasp of an object
+#: a round object's yaw (sent as 0: its pose from one view has none) after the 1st, 2nd, ... grasp that dropped it
+RETRY_TURN = np.pi / 2
 RETRY_OFFSETS = ((0.015, 0.0), (-0.015, 0.0), (0.0, 0.015), (0.0, -0.015), (0.03, 0.0), (-0.03, 0.0),
                  (0.0, 0.03), (0.0, -0.03))
 
@@ -70,6 +74,7 @@ class VisionScene:
         self.raised = False
         self.poses: list[Pose] = []
         self.misses: dict[int, int] = {}  # missed grasps per object
+        self.drops: dict[int, int] = {}  # grasps that let the object drop, per object
         self.retries = 0  # estimates sent shifted by RETRY_OFFSETS
 
     # --- what is seen ----------------------------------------------------------------------------
@@ -124,6 +129,8 @@ class VisionScene:
             return
         if name == "close_gripper" and result.reason == "grasp_missed" and self.approached is not None:
             self.misses[self.approached] = self.misses.get(self.approached, 0) + 1
+        if result.reason == "object_dropped" and self.tracker.held is not None:
+            self.drops[self.tracker.held] = self.drops.get(self.tracker.held, 0) + 1
         if name == "close_gripper" and result.success and self.approached is not None:
             self.tracker.grasp(self.approached, observation.robot.eef_position)
         elif name == "open_gripper" or result.reason in ("object_dropped", "nothing_held"):
@@ -198,11 +205,15 @@ class VisionScene:
         obj = next((o for o in self.objects if o.index == index), None)
         name = obj.name if obj else ""
         pose = self.poses[index]
-        misses = self.misses.get(index, 0)
+        round_shape = obj is not None and obj.shape in ROUND_SHAPES
+        misses, drops = self.misses.get(index, 0), self.drops.get(index, 0)
         if misses and index != self.tracker.held:
             pose = self._shifted(pose, RETRY_OFFSETS[(misses - 1) % len(RETRY_OFFSETS)])
             self.retries += 1
-        return pose.estimate(name, round_shape=obj is not None and obj.shape in ROUND_SHAPES)
+        if drops and round_shape and index != self.tracker.held:  # the grasp around it turned (a handle)
+            self.retries += 1
+            return Pose(pose.position, RETRY_TURN * drops, pose.size).estimate(name)
+        return pose.estimate(name, round_shape=round_shape)
 
     def _shifted(self, pose: Pose, offset: tuple[float, float]) -> Pose:
         """``pose`` moved by ``offset`` (along the camera's line of sight to it, across it)."""
