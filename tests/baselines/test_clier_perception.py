@@ -247,3 +247,31 @@ def test_a_missed_grasp_makes_the_next_approach_search_around_the_estimate(small
         view.states(observation.model_copy(update={"last_action": primitive("approach", estimate=shifted),
                                                    "result": PrimitiveResult(success=True)}))
     assert view.misses == {0: len(RETRY_OFFSETS)} and view.retries == len(RETRY_OFFSETS)
+
+
+def test_a_round_object_dropped_from_its_grasp_is_approached_turned(small_dataset, sim, perception):
+    """A round object's estimate carries yaw 0; after a grasp of it dropped it, the next estimate is turned
+    by RETRY_TURN per drop (other grip points around it), counted as a retry."""
+    from shopvrb2.baselines.clier.perception.pose import ROUND_SHAPES
+    from shopvrb2.baselines.clier.vision import RETRY_TURN
+    from shopvrb2.evaluator.protocol import primitive
+    from shopvrb2.records import PrimitiveResult
+
+    for scene in load_episodes(small_dataset, "train"):
+        scene, observation = _first_frame(sim, scene)
+        view = VisionScene(episode_info(scene, "vision", 0, Budgets()), perception, ())
+        view.states(observation)
+        r = next((o.index for o in view.objects if o.shape in ROUND_SHAPES), None)
+        if r is not None:
+            break
+    assert r is not None
+    first = view.estimate(r)
+    assert first.orientation == (1.0, 0.0, 0.0, 0.0)
+    steps = [(primitive("approach", estimate=first), PrimitiveResult(success=True)),
+             (primitive("close_gripper"), PrimitiveResult(success=True)),
+             (primitive("lift"), PrimitiveResult(success=False, reason="object_dropped"))]
+    for action, result in steps:
+        view.states(observation.model_copy(update={"last_action": action, "result": result}))
+    assert view.drops == {r: 1} and view.tracker.held is None
+    w, _, _, z = view.estimate(r).orientation
+    assert 2 * np.arctan2(z, w) == pytest.approx(RETRY_TURN) and view.retries == 1
