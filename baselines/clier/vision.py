@@ -29,6 +29,7 @@ from shopvrb2.baselines.clier.perception.perceive import Detection, Perception
 from shopvrb2.baselines.clier.perception.pose import ROUND_SHAPES, Pose
 from shopvrb2.baselines.clier.perception.tracking import Tracker
 from shopvrb2.records import EpisodeInfo, ObjectState, Observation, TargetEstimate, VisibleObject
+from shopvrb2.sim.simulation import support_height
 
 ON_TABLE_M, CONTACT_M = 0.012, 0.015
 #: (along the line of sight, across it) in m, for the approaches after the 1st, 2nd, ... missed grasp of an object
@@ -160,6 +161,23 @@ class VisionScene:
                 if j != held and np.all(b[0][:2] < hi[:2]) and np.all(b[1][:2] > lo[:2])]
         self.tracker.lowered_to(max(tops, default=0.0), observation.robot.eef_position)
 
+    def _resting(self, poses: list[Pose]) -> list[Pose]:
+        """Objects not held rest on something: a perceived bottom above the highest perceived top under its
+        footprint (the table's 0 where none is) goes down to it, unless it lies inside another's height (a
+container's box is not its floor; see :func:`_stacked`) (the lowest points seen of a tall object
+        can lie above its base, which the grasp height is planned from)."""
+        boxes = [p.aabb for p in poses]
+        out = []
+        for i, pose in enumerate(poses):
+            lo, hi = boxes[i]
+            others = [b for j, b in enumerate(boxes) if j != i and j != self.tracker.held]
+            support = support_height(others, lo, hi)
+            inside = any(_overlap(boxes[i], b) and b[0][2] + CONTACT_M < lo[2] < b[1][2] for b in others)
+            if i != self.tracker.held and pose.position[2] > support and not inside:
+                pose = Pose((pose.position[0], pose.position[1], support), pose.yaw, pose.size)
+            out.append(pose)
+        return out
+
     def _target_of(self, estimate: TargetEstimate | None) -> int | None:
         if estimate is None or not self.poses:
             return None
@@ -176,7 +194,8 @@ class VisionScene:
             bbox = {i: o.bbox for i, o in self.granted.items()}
             self.poses = [_pose_of_state(s, bbox.get(s.index)) for s in states]
             return states
-        self.poses = [t.pose for t in self.tracker.update(self._detect(observation), observation.robot.eef_position)]
+        self.poses = self._resting([t.pose for t in self.tracker.update(self._detect(observation),
+                                                                         observation.robot.eef_position)])
         boxes = [p.aabb for p in self.poses]
         eef = np.asarray(observation.robot.eef_position)
         held = self.tracker.held
