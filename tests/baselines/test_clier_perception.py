@@ -275,3 +275,22 @@ def test_a_round_object_dropped_from_its_grasp_is_approached_turned(small_datase
     assert view.drops == {r: 1} and view.tracker.held is None
     w, _, _, z = view.estimate(r).orientation
     assert 2 * np.arctan2(z, w) == pytest.approx(RETRY_TURN) and view.retries == 1
+
+
+def test_objects_not_held_rest_on_what_is_under_them(small_dataset):
+    """A perceived bottom above the highest top under the footprint goes down to it (the table's 0 where
+    nothing is under it); one inside a container's height stays (and touches the container)."""
+    from shopvrb2.baselines.clier.perception.pose import Pose
+    from shopvrb2.baselines.clier.vision import _stacked
+
+    scene = load_episodes(small_dataset, "train")[0]
+    view = VisionScene(episode_info(_sent(scene), "vision", 0, Budgets()), None, ())
+    board = Pose((0.4, 0.0, 0.0), 0.0, (0.3, 0.2, 0.02))
+    on_board = Pose((0.4, 0.0, 0.05), 0.0, (0.06, 0.06, 0.1))  # seen from above its base
+    alone = Pose((0.6, 0.2, 0.03), 0.0, (0.06, 0.06, 0.19))  # a tall object whose base was not seen
+    bowl = Pose((0.6, -0.2, 0.0), 0.0, (0.15, 0.15, 0.064))
+    can_in_bowl = Pose((0.6, -0.2, 0.03), 0.0, (0.06, 0.06, 0.12))
+    rested = view._resting([board, on_board, alone, bowl, can_in_bowl])
+    assert [p.position[2] for p in rested] == pytest.approx([0.0, 0.02, 0.0, 0.0, 0.03])
+    assert _stacked(0.03, 0.15, 0.0, 0.064) and _stacked(0.02, 0.12, 0.0, 0.02)
+    assert not _stacked(0.0, 0.1, 0.0, 0.2)  # side by side on the table
