@@ -5,8 +5,19 @@ the ground truth they open) into ``VisibleObject``s (fixed at the first keyframe
 that the program executor and the planner run unchanged. What the state track reports as flags comes
 from the agent's own action history and geometry: ``approached`` after a successful approach, held after
 a successful close, ``raised`` after a lift, ``gripper_over`` from the grip site above the perceived
-footprint, contacts from the perceived boxes. Measurements attach to the held object's track. Targets
+footprint, contacts from the perceived boxes (one on the other, or one's bottom inside the other's
+height: a container); after a successful lower the held object's bottom is at its support's top; after a move over an object with one held, the held object
+is where the controller puts it (its origin over the target's estimate). Measurements attach to the held object's track. Targets
 leave as ``TargetEstimate``s of the tracked pose.
+
+A grasp that closes on nothing (``grasp_missed``) says the estimate of that object is off: the perceived
+pose is the same from the same view, so an approach to it again would repeat the miss. The next approaches
+of that object search around it instead: the k-th miss shifts its estimate by ``RETRY_OFFSETS[k - 1]``
+(metres along the camera's line of sight to the object, and across it; the line of sight is where a
+pose from one view errs most). A round object that dropped from the grasp (a mug held near its handle,
+whose side its round pose does not know) is approached next with its yaw turned by ``RETRY_TURN`` per
+drop, so the controller picks other grip points around it. The planner's choice of primitive and target is untouched; ``retries``
+counts the estimates sent shifted.
 """
 
 from __future__ import annotations
@@ -18,12 +29,26 @@ from shopvrb2.baselines.clier.perception.perceive import Detection, Perception
 from shopvrb2.baselines.clier.perception.pose import ROUND_SHAPES, Pose
 from shopvrb2.baselines.clier.perception.tracking import Tracker
 from shopvrb2.records import EpisodeInfo, ObjectState, Observation, TargetEstimate, VisibleObject
+from shopvrb2.sim.simulation import support_height
 
 ON_TABLE_M, CONTACT_M = 0.012, 0.015
+#: (along the line of sight, across it) in m, for the approaches after the 1st, 2nd, ... missed grasp of an object
+#: a round object's yaw (sent as 0: its pose from one view has none) after the 1st, 2nd, ... grasp that dropped it
+RETRY_TURN = np.pi / 2
+RETRY_OFFSETS = ((0.015, 0.0), (-0.015, 0.0), (0.0, 0.015), (0.0, -0.015), (0.03, 0.0), (-0.03, 0.0),
+                 (0.0, 0.03), (0.0, -0.03))
 
 
 def _overlap(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> bool:
     return bool(np.all(a[0][:2] < b[1][:2]) and np.all(b[0][:2] < a[1][:2]))
+
+
+def _stacked(lo: float, hi: float, lo_j: float, hi_j: float) -> bool:
+    """Whether two objects whose footprints overlap touch, from their heights: one's bottom at the other's
+    top, or one's bottom inside the other's height (a can in a bowl: a container's box is not its floor)."""
+    on = abs(lo - hi_j) < CONTACT_M or abs(lo_j - hi) < CONTACT_M
+    inside = lo_j + CONTACT_M < lo < hi_j or lo + CONTACT_M < lo_j < hi
+    return on or inside
 
 
 def _pose_of_state(state: ObjectState, bbox: tuple[float, float, float] | None) -> Pose:
@@ -49,6 +74,9 @@ class VisionScene:
         self.approached: int | None = None
         self.raised = False
         self.poses: list[Pose] = []
+        self.misses: dict[int, int] = {}  # missed grasps per object
+        self.drops: dict[int, int] = {}  # grasps that let the object drop, per object
+        self.retries = 0  # estimates sent shifted by RETRY_OFFSETS
 
     # --- what is seen ----------------------------------------------------------------------------
     def _detect(self, observation: Observation) -> list[Detection]:
@@ -100,18 +128,55 @@ class VisionScene:
         if name == "approach":
             self.approached = self._target_of(action.estimate) if result.success else None
             return
+        if name == "close_gripper" and result.reason == "grasp_missed" and self.approached is not None:
+            self.misses[self.approached] = self.misses.get(self.approached, 0) + 1
+        if result.reason == "object_dropped" and self.tracker.held is not None:
+            self.drops[self.tracker.held] = self.drops.get(self.tracker.held, 0) + 1
         if name == "close_gripper" and result.success and self.approached is not None:
             self.tracker.grasp(self.approached, observation.robot.eef_position)
         elif name == "open_gripper" or result.reason in ("object_dropped", "nothing_held"):
             self.tracker.grasp(None, observation.robot.eef_position)
             self.raised = False
+        if name == "move" and result.success and action.estimate is not None:  # the carried object is over it
+            self.tracker.carried_over(action.estimate.position[:2], observation.robot.eef_position)
         if name == "lift" and result.success:
             self.raised = self.tracker.held is not None
         elif name == "lower":
             self.raised = False
+            if result.success:
+                self._lowered(observation)
         self.approached = None
         if result.measured and result.value is not None and self.tracker.held is not None:
             (self.weight if result.measured == "weight" else self.stiffness)[self.tracker.held] = result.value
+
+    def _lowered(self, observation: Observation) -> None:
+        """After a successful lower the held object stands on what is under it (the controller lowers until
+        it touches its support): its bottom goes to the highest perceived top under its footprint, the
+        table's 0 where none is (as the controller finds the support)."""
+        held = self.tracker.held
+        if held is None or held >= len(self.poses):
+            return
+        lo, hi = self.poses[held].aabb
+        tops = [float(b[1][2]) for j, b in enumerate(p.aabb for p in self.poses)
+                if j != held and np.all(b[0][:2] < hi[:2]) and np.all(b[1][:2] > lo[:2])]
+        self.tracker.lowered_to(max(tops, default=0.0), observation.robot.eef_position)
+
+    def _resting(self, poses: list[Pose]) -> list[Pose]:
+        """Objects not held rest on something: a perceived bottom above the highest perceived top under its
+        footprint (the table's 0 where none is) goes down to it, unless it lies inside another's height (a
+container's box is not its floor; see :func:`_stacked`) (the lowest points seen of a tall object
+        can lie above its base, which the grasp height is planned from)."""
+        boxes = [p.aabb for p in poses]
+        out = []
+        for i, pose in enumerate(poses):
+            lo, hi = boxes[i]
+            others = [b for j, b in enumerate(boxes) if j != i and j != self.tracker.held]
+            support = support_height(others, lo, hi)
+            inside = any(_overlap(boxes[i], b) and b[0][2] + CONTACT_M < lo[2] < b[1][2] for b in others)
+            if i != self.tracker.held and pose.position[2] > support and not inside:
+                pose = Pose((pose.position[0], pose.position[1], support), pose.yaw, pose.size)
+            out.append(pose)
+        return out
 
     def _target_of(self, estimate: TargetEstimate | None) -> int | None:
         if estimate is None or not self.poses:
@@ -129,7 +194,8 @@ class VisionScene:
             bbox = {i: o.bbox for i, o in self.granted.items()}
             self.poses = [_pose_of_state(s, bbox.get(s.index)) for s in states]
             return states
-        self.poses = [t.pose for t in self.tracker.update(self._detect(observation), observation.robot.eef_position)]
+        self.poses = self._resting([t.pose for t in self.tracker.update(self._detect(observation),
+                                                                         observation.robot.eef_position)])
         boxes = [p.aabb for p in self.poses]
         eef = np.asarray(observation.robot.eef_position)
         held = self.tracker.held
@@ -140,7 +206,7 @@ class VisionScene:
             if not (i == held and self.raised) and lo[2] < ON_TABLE_M:
                 touching.append(-1)
             for j, (lo_j, hi_j) in enumerate(boxes):
-                if j != i and _overlap(boxes[i], boxes[j]) and (abs(lo[2] - hi_j[2]) < CONTACT_M or abs(lo_j[2] - hi[2]) < CONTACT_M):
+                if j != i and _overlap(boxes[i], boxes[j]) and _stacked(lo[2], hi[2], lo_j[2], hi_j[2]):
                     touching.append(j)
             w, z = np.cos(pose.yaw / 2), np.sin(pose.yaw / 2)
             out.append(ObjectState(index=i, position=pose.position, orientation=(float(w), 0.0, 0.0, float(z)),
@@ -157,4 +223,21 @@ class VisionScene:
             return None
         obj = next((o for o in self.objects if o.index == index), None)
         name = obj.name if obj else ""
-        return self.poses[index].estimate(name, round_shape=obj is not None and obj.shape in ROUND_SHAPES)
+        pose = self.poses[index]
+        round_shape = obj is not None and obj.shape in ROUND_SHAPES
+        misses, drops = self.misses.get(index, 0), self.drops.get(index, 0)
+        if misses and index != self.tracker.held:
+            pose = self._shifted(pose, RETRY_OFFSETS[(misses - 1) % len(RETRY_OFFSETS)])
+            self.retries += 1
+        if drops and round_shape and index != self.tracker.held:  # the grasp around it turned (a handle)
+            self.retries += 1
+            return Pose(pose.position, RETRY_TURN * drops, pose.size).estimate(name)
+        return pose.estimate(name, round_shape=round_shape)
+
+    def _shifted(self, pose: Pose, offset: tuple[float, float]) -> Pose:
+        """``pose`` moved by ``offset`` (along the camera's line of sight to it, across it)."""
+        xy = np.asarray(pose.position[:2])
+        view = xy - np.asarray(self.camera.position[:2])
+        view /= max(float(np.linalg.norm(view)), 1e-9)
+        moved = xy + offset[0] * view + offset[1] * np.array([-view[1], view[0]])
+        return Pose((float(moved[0]), float(moved[1]), pose.position[2]), pose.yaw, pose.size)
