@@ -84,7 +84,7 @@ def segmentation_setup(settings) -> tuple[Callable[[], torch.nn.Module], object,
     card = {"classes": list(CLASSES), "train_examples": len(x), "val_examples": len(vx),
             "frame_size": [int(x.shape[3] * 2), int(x.shape[2] * 2)]}
     return (lambda: SegmentationNet(), Batches(tensors, loss, lambda m: segmentation_scores(m, vx, vtruth, vgeometry),
-                                               "val_recall50"), card)
+                                               ("val_recall50",)), card)
 
 
 def _attribute_arrays(root: str, split: str, every: int, labels: dict[str, list[str]]):
@@ -130,4 +130,4 @@ def attributes_setup(settings) -> tuple[Callable[[], torch.nn.Module], object, d
 
     card = {"labels": labels, "train_examples": len(train[0]), "val_examples": len(val[0])}
     return (lambda: AttributeNet({a: len(labels[a]) for a in ATTRIBUTES}),
-            Batches(train, loss, lambda m: attribute_scores(m, val), "val_min_accuracy"), card)
+            Batches(train, loss, lambda m: attribute_scores(m, val), ("val_min_accuracy",)), card)
