@@ -347,7 +347,12 @@ def evaluate(
     if agent == "clier":
         from shopvrb2.baselines.clier.command import configure_evaluation
 
-        note, gt_grants = configure_evaluation(checkpoint, gt)
+        dataset = None
+        if track == "vision" and (data / "manifest.json").is_file():  # whose perception heads the agent loads
+            from shopvrb2.io.manifest import read_manifest
+
+            dataset = read_manifest(data).dataset
+        note, gt_grants = configure_evaluation(checkpoint, gt, dataset)
         agent_version = " ".join(filter(None, [agent_version, note]))
         grant = ",".join(filter(None, [grant, *gt_grants]))
     from shopvrb2.evaluator.evaluate import EvaluationConfig, write_reports

@@ -26,7 +26,13 @@ from pathlib import Path
 
 import torch
 
-from shopvrb2.baselines.clier.checkpoint import SHIPPED, load_module, vocabularies
+from shopvrb2.baselines.clier.checkpoint import (
+    SHIPPED,
+    check_perception_dataset,
+    load_module,
+    perception_folder,
+    vocabularies,
+)
 from shopvrb2.baselines.clier.features import ACTIONS, TARGETED, encode
 from shopvrb2.baselines.clier.graph import SceneGraph, sub_goal
 from shopvrb2.baselines.clier.tokens import END, START, words
@@ -116,6 +122,7 @@ class ClierAgent:
     def __init__(self, checkpoint: str | Path | None = None) -> None:
         self.folder = Path(checkpoint or os.environ.get(CHECKPOINT_ENV) or SHIPPED)
         self.stats: Counter = Counter()
+        self._perception: dict = {}
 
     @cached_property
     def reader(self) -> ProgramReader:
@@ -125,13 +132,21 @@ class ClierAgent:
     def planner(self) -> Planner:
         return Planner(self.folder / "planner")
 
-    @cached_property
-    def perception(self):
+    def perception(self, dataset: str, named: bool = True):
+        """The segmentation and attribute heads for ``dataset`` (``EpisodeInfo.dataset``): the checkpoint's
+        DATASET/ folder where it has one (see :func:`perception_folder`), loaded once per dataset. ``named``:
+        the attribute heads must have been trained on that dataset (not so when the attributes are granted)."""
         from shopvrb2.baselines.clier.perception.perceive import Perception
 
-        segmentation, _ = load_module(self.folder / "segmentation", "segmentation")
-        attributes, card = load_module(self.folder / "attributes", "attributes")
-        return Perception(segmentation, attributes, card["labels"])
+        if dataset not in self._perception:
+            segmentation, _ = load_module(perception_folder(self.folder, dataset, "segmentation"), "segmentation")
+            folder = perception_folder(self.folder, dataset, "attributes")
+            attributes, card = load_module(folder, "attributes")
+            self._perception[dataset] = (Perception(segmentation, attributes, card["labels"]), folder, card)
+        perception, folder, card = self._perception[dataset]
+        if named:
+            check_perception_dataset(folder, card, dataset)
+        return perception
 
     def reset(self, episode: EpisodeInfo) -> None:
         torch.set_num_threads(1)
@@ -140,7 +155,8 @@ class ClierAgent:
             from shopvrb2.baselines.clier.vision import VisionScene
 
             gt = vision_gt(episode)
-            self.scene = VisionScene(episode, None if set(gt) == {"pose", "attributes"} else self.perception, gt)
+            perception = None if set(gt) == {"pose", "attributes"} else self.perception(episode.dataset, "attributes" not in gt)
+            self.scene = VisionScene(episode, perception, gt)
         self.graph = SceneGraph(episode.objects)
         granted = granted_program(episode)
         self.program = granted if granted is not None else self.reader(episode.instruction)

@@ -22,6 +22,7 @@ from shopvrb2.io.layout import atomic_write_bytes, atomic_write_text
 from shopvrb2.programs.program import nodes_from_strings
 
 MODULES = ("program", "planner", "segmentation", "attributes")
+PERCEPTION = ("segmentation", "attributes")
 WEIGHTS, CARD = "model.safetensors", "card.json"
 SHIPPED = Path(__file__).parent / "checkpoints"
 
@@ -109,6 +110,24 @@ def load_module(folder: Path | str, module: str) -> tuple[torch.nn.Module, dict]
                               "retrain with 'shopvrb2 train clier'")
     model.load_state_dict(tensors)
     return model.eval(), card
+
+
+def perception_folder(folder: Path | str, dataset: str, module: str) -> Path:
+    """Where perception ``module`` of checkpoint ``folder`` is for episodes of ``dataset``: FOLDER/DATASET/MODULE
+    when the folder has one (the shipped YCB-VRB heads are ``checkpoints/ycb-vrb/``: heads trained on one
+    catalog cannot name another's objects), else FOLDER/MODULE (the default, and what ``shopvrb2 train clier
+    --out FOLDER`` writes)."""
+    own = Path(folder) / dataset / module
+    return own if (own / CARD).is_file() and (own / WEIGHTS).is_file() else Path(folder) / module
+
+
+def check_perception_dataset(folder: Path, card: dict, dataset: str) -> None:
+    """Refuse attribute heads trained on another dataset's catalog (their names are not this dataset's)."""
+    trained = card.get("dataset")
+    if trained != dataset:
+        raise CheckpointError(f"{folder}: attribute heads trained on {trained!r} cannot name {dataset!r} objects; "
+                              f"train them on a {dataset} dataset ('shopvrb2 train clier --data DIR --module "
+                              f"attributes') and put them in CHECKPOINT/{dataset}/ or pass that folder as --checkpoint")
 
 
 def vocabularies(card: dict) -> tuple[Vocabulary, Vocabulary]:

@@ -65,26 +65,38 @@ def clier(
                       f"epoch {card['selected_epoch']} kept ({metrics}) → {out / name}/")
 
 
-def configure_evaluation(checkpoint: Path | None, gt: str) -> tuple[str, tuple[str, ...]]:
+def configure_evaluation(checkpoint: Path | None, gt: str, dataset: str | None = None) -> tuple[str, tuple[str, ...]]:
     """Check ``--checkpoint`` / ``--gt`` of ``shopvrb2 evaluate clier`` up front (a bad checkpoint is one
     line, before any episode runs), hand the checkpoint to the agent processes through the environment, and
     return the note recorded in the submission's ``agent_version`` (which weights) and the grants that
-    ``--gt`` opens (the ground truth reaches the agent only through them)."""
+    ``--gt`` opens (the ground truth reaches the agent only through them). ``dataset``: the vision track's
+    dataset, whose perception heads (``CHECKPOINT/DATASET/`` where present) are checked and digested; None
+    (the state track) digests the default perception folders."""
     import hashlib
     import os
 
     from shopvrb2.baselines.clier.agent import CHECKPOINT_ENV, GRANT_OF, parse_gt
-    from shopvrb2.baselines.clier.checkpoint import SHIPPED, WEIGHTS, load_module
+    from shopvrb2.baselines.clier.checkpoint import (
+        PERCEPTION,
+        SHIPPED,
+        WEIGHTS,
+        check_perception_dataset,
+        load_module,
+        perception_folder,
+    )
 
     parts = parse_gt(gt)
     folder = (checkpoint or SHIPPED).resolve()
     digest = hashlib.sha256()
-    learned = [m for m in ("program", "planner") if m not in parts]
+    learned = [(m, folder / m) for m in ("program", "planner") if m not in parts]
     if not {"pose", "attributes"} <= set(parts):  # the vision track's perception (skipped when both are granted)
-        learned += [m for m in ("segmentation", "attributes") if (folder / m / WEIGHTS).is_file()]
-    for module in learned:
-        load_module(folder / module, module)
-        digest.update((folder / module / WEIGHTS).read_bytes())
+        where = {m: perception_folder(folder, dataset, m) if dataset else folder / m for m in PERCEPTION}
+        learned += [(m, where[m]) for m in PERCEPTION if dataset or (where[m] / WEIGHTS).is_file()]
+    for module, path in learned:
+        _, card = load_module(path, module)
+        if module == "attributes" and dataset and "attributes" not in parts:
+            check_perception_dataset(path, card, dataset)
+        digest.update((path / WEIGHTS).read_bytes())
     os.environ[CHECKPOINT_ENV] = str(folder)
     return (f"weights={digest.hexdigest()[:12]}" if learned else ""), tuple(GRANT_OF[p] for p in parts)
 

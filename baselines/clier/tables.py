@@ -110,7 +110,7 @@ def run_row(row: Row, root: Path, out: Path, *, episodes: int | None, seed: int,
     from shopvrb2.baselines.clier.command import configure_evaluation
     from shopvrb2.evaluator.evaluate import EvaluationConfig, evaluate, write_reports
 
-    note, grants = configure_evaluation(checkpoint, ",".join(row.gt))
+    note, grants = configure_evaluation(checkpoint, ",".join(row.gt), row.dataset if row.track == "vision" else None)
     config = EvaluationConfig(agent="clier", root=str(root), split="test", track=row.track, seed=seed,
                               disturb=row.disturb, episodes=episodes, agent_version=note,
                               grants=tuple(grants), name=f"clier {row.id}")

@@ -147,3 +147,68 @@ def test_the_vision_agent_runs_episodes_through_the_real_evaluator(small_dataset
         camera.close()
     assert all(r.code != "agent_crash" for r in results), [r.detail for r in results]
     assert sum(r.success for r in results) >= 1, [(r.code, r.detail) for r in results]
+
+
+# --- YCB-VRB: its own heads, chosen by the episode's dataset ---------------------------------------------
+
+YCB_RECALL_FLOOR, YCB_NAME_FLOOR = 0.75, 0.8  # floors that catch a broken module (figures: docs/baselines.md)
+
+
+@pytest.fixture(scope="module")
+def ycb_keyframes(tmp_path_factory):
+    """Two YCB-VRB scenes of a seed the training never used, with demonstration keyframes as the evaluator
+    sends them (320x240 PNG)."""
+    from shopvrb2.generators.config import GenerateConfig, SceneSettings
+    from shopvrb2.generators.pipeline import generate
+
+    out = tmp_path_factory.mktemp("ycb") / "ycb"
+    generate(GenerateConfig(dataset="ycb-vrb", scenes=2, seed=11, split_ratios=(1.0, 0.0, 0.0), shard_size=2,
+                            keyframe_format="png", scene=SceneSettings(width=320, height=240)), out, workers=0)
+    return out
+
+
+def test_shipped_ycb_heads_detect_and_name_ycb_objects(ycb_keyframes):
+    from shopvrb2.catalog import get_object_set
+
+    agent = ClierAgent(SHIPPED)
+    perception = agent.perception("ycb-vrb")
+    assert perception is not agent.perception("shop-vrb2")
+    assert perception.labels["name"] == sorted({o.name for o in get_object_set("ycb-vrb").objects})
+    assert "cracker box" not in agent.perception("shop-vrb2").labels["name"]
+    truth, found, right, seen = [], [], 0, 0
+    for frame in samples.frames(ycb_keyframes, "train", every=3):
+        detections = perception.frame(frame.camera, frame.keyframe.image.bytes, frame.keyframe.depth.bytes)
+        gts = [(i, m) for i, m in enumerate(frame.masks) if m.any()]
+        truth.append([m for _, m in gts])
+        found.append([d.mask for d in detections])
+        for i, g in gts:
+            ious = [(g & d.mask).sum() / (g | d.mask).sum() for d in detections]
+            if ious and max(ious) >= 0.5:
+                seen += 1
+                right += detections[int(np.argmax(ious))].attributes["name"] == frame.objects[i].name
+    assert len(truth) >= 4 and sum(map(len, truth)) >= 16
+    assert recall_at(truth, found) >= YCB_RECALL_FLOOR
+    assert right / seen >= YCB_NAME_FLOOR
+
+
+def test_heads_of_another_dataset_are_refused(tmp_path, monkeypatch):
+    """A checkpoint with SHOP-VRB2 heads only: a YCB-VRB episode's agent and the evaluation's check refuse
+    it in one line instead of naming YCB objects with SHOP-VRB2 names."""
+    import shutil
+
+    from shopvrb2.baselines.clier.agent import CHECKPOINT_ENV
+    from shopvrb2.baselines.clier.checkpoint import CheckpointError, perception_folder
+    from shopvrb2.baselines.clier.command import configure_evaluation
+
+    monkeypatch.setenv(CHECKPOINT_ENV, str(SHIPPED))  # restored after the test (configure_evaluation sets it)
+    for module in ("program", "planner", "segmentation", "attributes"):
+        shutil.copytree(SHIPPED / module, tmp_path / module)
+    assert perception_folder(tmp_path, "ycb-vrb", "attributes") == tmp_path / "attributes"
+    assert perception_folder(SHIPPED, "ycb-vrb", "attributes") == SHIPPED / "ycb-vrb" / "attributes"
+    with pytest.raises(CheckpointError, match="cannot name 'ycb-vrb' objects"):
+        ClierAgent(tmp_path).perception("ycb-vrb")
+    with pytest.raises(CheckpointError, match="cannot name 'ycb-vrb' objects"):
+        configure_evaluation(tmp_path, "", "ycb-vrb")
+    assert configure_evaluation(tmp_path, "attributes", "ycb-vrb")[1] == ("attributes",)  # granted: not needed
+    shop, _ = configure_evaluation(SHIPPED, "", "shop-vrb2")
+    assert shop != configure_evaluation(SHIPPED, "", "ycb-vrb")[0]  # the digest names the heads used
