@@ -2,7 +2,9 @@
 
 Run: ``.venv/bin/python bench/clier_perception.py --data DIR --eval-data DIR2 [--episodes N] [--workers 2]``
 (DIR: a dataset with test demonstrations, for the keyframe figures; DIR2: the dataset whose test split
-the closed-loop runs use). Writes ``bench/results/clier_perception.json``.
+the closed-loop runs use). Writes ``bench/results/clier_perception.json`` (a YCB-VRB ``--data``:
+``bench/results/clier_perception_ycb-vrb.json``). The perception heads are those the agent would load for
+DIR's dataset (``CHECKPOINT/DATASET/`` where the checkpoint has one).
 
 - ``perception``: on the test split's demonstration keyframes (read from the private sequences, as a
   benchmark may): recall at IoU 0.5 and COCO mask AP of the segmentation; attribute accuracy of the
@@ -13,7 +15,8 @@ the closed-loop runs use). Writes ``bench/results/clier_perception.json``.
   CPU time (one torch thread: the CPU time is the single-core cost even on a loaded machine, whose 1-minute
   load average is recorded).
 - ``closed_loop``: ``clier`` on the vision track, learned perception and ``--gt pose,attributes``, on the
-  first N test episodes of DIR2, one after the other with the same workers: success per family.
+  first N test episodes of DIR2, one after the other with the same workers: success per family; with
+  ``--seeds 0,1,2`` once per evaluation seed, and the mean over the seeds.
 - ``training``: training time and validation metrics from the checkpoints' cards.
 """
 
@@ -33,13 +36,14 @@ from clier import closed_loop_figures  # bench/clier.py, beside this script
 
 import shopvrb2  # noqa: F401
 from shopvrb2.baselines.clier.agent import ClierAgent
-from shopvrb2.baselines.clier.checkpoint import SHIPPED, load_module, read_card
+from shopvrb2.baselines.clier.checkpoint import SHIPPED, load_module, perception_folder, read_card
 from shopvrb2.baselines.clier.perception import samples
 from shopvrb2.baselines.clier.perception.attributes import ATTRIBUTES
 from shopvrb2.baselines.clier.perception.metrics import mask_ap, recall_at
 from shopvrb2.baselines.clier.perception.perceive import Perception
 from shopvrb2.baselines.clier.perception.pose import ROUND_SHAPES
 from shopvrb2.evaluator.evaluate import EvaluationConfig
+from shopvrb2.io.manifest import read_manifest
 from shopvrb2.records import EpisodeInfo, Observation, RobotState
 
 RESULTS = Path(__file__).parent / "results"
@@ -89,7 +93,7 @@ def perception_figures(root: Path, perception: Perception, every: int) -> dict:
             "yaw_error_deg": {"median": statistics.median(yaw), "p90": float(np.percentile(yaw, 90)), "n": len(yaw)}}
 
 
-def latency_figures(root: Path, folder: Path, every: int) -> dict:
+def latency_figures(root: Path, folder: Path, every: int, dataset: str) -> dict:
     """The agent's act() per keyframe on one core, over test keyframes (each episode replayed in order)."""
     from shopvrb2.io.dataset import load_episodes
 
@@ -99,7 +103,7 @@ def latency_figures(root: Path, folder: Path, every: int) -> dict:
     for frame in samples.frames(root, "test", every, private=True):
         if frame.scene_id != current:
             current = frame.scene_id
-            agent.reset(EpisodeInfo(scene_id=current, dataset="shop-vrb2", split="test", index=0, seed=0,
+            agent.reset(EpisodeInfo(scene_id=current, dataset=dataset, split="test", index=0, seed=0,
                                     instruction=instructions[current], track="vision", max_primitives=60,
                                     camera=frame.camera))
         k = frame.keyframe
@@ -115,13 +119,13 @@ def latency_figures(root: Path, folder: Path, every: int) -> dict:
             "load_average_1min": os.getloadavg()[0]}
 
 
-def closed_loop(root: Path, folder: Path, episodes: int, workers: int, out: Path) -> dict:
+def closed_loop(root: Path, folder: Path, episodes: int, workers: int, out: Path, seed: int = 0) -> dict:
     os.environ["SHOPVRB2_CLIER_CHECKPOINT"] = str(folder.resolve())
     figures = {}
     for label, grants in (("learned", ()), ("gt_pose_attributes", ("poses", "attributes"))):
         config = EvaluationConfig(agent="clier", root=str(root), split="test", track="vision", episodes=episodes,
-                                  grants=grants)
-        figures[label] = closed_loop_figures(config, out / f"{label}-{episodes}", workers)
+                                  grants=grants, seed=seed)
+        figures[label] = closed_loop_figures(config, out / f"{label}-{episodes}-seed{seed}", workers)
     figures["gap_per_family"] = {f: figures["gt_pose_attributes"]["families"][f]["rate"] - v["rate"]
                                  for f, v in figures["learned"]["families"].items()
                                  if f in figures["gt_pose_attributes"]["families"]}
@@ -137,32 +141,46 @@ def main() -> None:
     parser.add_argument("--every", type=int, default=2, help="every N-th test keyframe")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--parts", default="perception,latency,closed_loop")
+    parser.add_argument("--seeds", default="0", help="closed_loop: evaluation seeds, a comma list (one run each)")
     parser.add_argument("--out", type=Path, default=Path("/tmp/clier-perception-bench"))
     args = parser.parse_args()
     torch.set_num_threads(1)
-    path = RESULTS / "clier_perception.json"
+    dataset = read_manifest(args.data).dataset
+    seeds = [int(s) for s in args.seeds.split(",")]
+    path = RESULTS / ("clier_perception.json" if dataset == "shop-vrb2" else f"clier_perception_{dataset}.json")
     results = json.loads(path.read_text()) if path.exists() else {}
     results.pop("command", None)  # each part records the command that measured it
     parts = args.parts.split(",")
     command = (f"python bench/clier_perception.py --data {args.data} --eval-data {args.eval_data} "
-                          f"--episodes {args.episodes} --every {args.every} --workers {args.workers} --parts {args.parts}")
-    results["training"] = {m: {k: read_card(args.checkpoint / m).get(k) for k in
-                               ("training_seconds", "val_metrics", "parameters", "command", "train_examples")}
+               f"--episodes {args.episodes} --every {args.every} --workers {args.workers} --parts {args.parts}"
+               + (f" --seeds {args.seeds}" if args.seeds != "0" else ""))
+    folders = {m: perception_folder(args.checkpoint, dataset, m) for m in ("segmentation", "attributes")}
+    results["training"] = {m: {"folder": str(folders[m].relative_to(args.checkpoint)), **{
+        k: read_card(folders[m]).get(k) for k in ("training_seconds", "val_metrics", "parameters", "command",
+                                                  "train_examples", "dataset", "dataset_fingerprint")}}
                            for m in ("segmentation", "attributes")}
     if "perception" in parts or "latency" in parts:
-        seg, _ = load_module(args.checkpoint / "segmentation", "segmentation")
-        att, card = load_module(args.checkpoint / "attributes", "attributes")
+        seg, _ = load_module(folders["segmentation"], "segmentation")
+        att, card = load_module(folders["attributes"], "attributes")
         perception = Perception(seg, att, card["labels"])
     if "perception" in parts:
         results["perception"] = {"command": command, **perception_figures(args.data, perception, args.every)}
         print(json.dumps(results["perception"], indent=1))
     if "latency" in parts:
-        results["latency_one_core"] = {"command": command, **latency_figures(args.data, args.checkpoint, args.every)}
+        results["latency_one_core"] = {"command": command, **latency_figures(args.data, args.checkpoint, args.every,
+                                                                            dataset)}
         print(results["latency_one_core"])
-    if "closed_loop" in parts:
+    if "closed_loop" in parts and seeds == [0]:
         results[f"closed_loop_{args.episodes}"] = {"command": command, **closed_loop(
             args.eval_data, args.checkpoint, args.episodes, args.workers, args.out)}
         print(json.dumps(results[f"closed_loop_{args.episodes}"], indent=1))
+    elif "closed_loop" in parts:
+        runs = {str(s): closed_loop(args.eval_data, args.checkpoint, args.episodes, args.workers, args.out, s)
+                for s in seeds}
+        mean = {label: statistics.mean(r[label]["success"] for r in runs.values())
+                for label in ("learned", "gt_pose_attributes")}
+        results[f"closed_loop_{args.episodes}_seeds"] = {"command": command, "seeds": runs, "mean_success": mean}
+        print(json.dumps(results[f"closed_loop_{args.episodes}_seeds"], indent=1))
     RESULTS.mkdir(exist_ok=True)
     tmp = path.with_suffix(".tmp")
     tmp.write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")

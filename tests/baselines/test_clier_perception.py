@@ -77,6 +77,18 @@ def test_perception_training_is_deterministic_for_a_seed(small_dataset, tmp_path
     assert (tmp_path / "c" / module / "model.safetensors").read_bytes() != weights
 
 
+@pytest.mark.parametrize("module", ["segmentation", "attributes"])
+def test_perception_training_selects_among_epochs(small_dataset, tmp_path, module):
+    """From the second epoch on, the val metrics are compared with the best so far (the selection metric
+    was once a bare string, read letter by letter: KeyError 'v' at the second validation)."""
+    settings = TrainSettings(module=module, data=str(small_dataset), fingerprint=clier_data.fingerprint(small_dataset),
+                             seed=3, epochs=2, batch_size=16, save_every=100)
+    card = train_module(settings, tmp_path)
+    assert [h["epoch"] for h in card["history"]] == [0, 1] and card["selected_epoch"] in (0, 1)
+    key = "val_recall50" if module == "segmentation" else "val_min_accuracy"
+    assert card["val_metrics"][key] == max(h[key] for h in card["history"])
+
+
 def test_gt_parts_map_to_named_grants():
     assert parse_gt("attributes,pose") == ("pose", "attributes")
     assert parse_gt("planner,pose") == ("program", "planner", "pose")
