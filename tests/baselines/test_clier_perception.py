@@ -36,8 +36,21 @@ def perception() -> Perception:
 def test_shipped_perception_meets_its_goals_on_fresh_keyframes(small_dataset, perception):
     """Keyframes of a dataset the checkpoints never saw (another seed): recall at IoU 0.5, attribute
     accuracy of the matched instances and the median position error, with a margin for ~20 frames."""
-    truth, found, right, seen, errors = [], [], 0, 0, []
-    for frame in samples.frames(small_dataset, "train", every=5):
+    truth, found, matches = _matched(perception, small_dataset, every=5)
+    right = sum(d.attributes[a] == getattr(frame.objects[i], a) for frame, i, d in matches for a in ATTRIBUTES)
+    errors = [np.linalg.norm(np.subtract(d.pose.position, frame.keyframe.objects[i].position))
+              for frame, i, d in matches if not frame.keyframe.objects[i].in_gripper]
+    assert len(truth) >= 15
+    assert recall_at(truth, found) >= RECALL_FLOOR
+    assert right / (len(matches) * len(ATTRIBUTES)) >= ATTRIBUTE_FLOOR
+    assert np.median(errors) <= POSITION_CEILING_M
+
+
+def _matched(perception: Perception, root, every: int) -> tuple[list, list, list]:
+    """Per keyframe of ``root``'s train split (every ``every``-th), the ground-truth masks and the detected
+    ones, and each ground-truth object matched at IoU 0.5 as (frame, object index, detection)."""
+    truth, found, matches = [], [], []
+    for frame in samples.frames(root, "train", every=every):
         detections = perception.frame(frame.camera, frame.keyframe.image.bytes, frame.keyframe.depth.bytes)
         gts = [(i, m) for i, m in enumerate(frame.masks) if m.any()]
         truth.append([m for _, m in gts])
@@ -45,15 +58,8 @@ def test_shipped_perception_meets_its_goals_on_fresh_keyframes(small_dataset, pe
         for i, g in gts:
             ious = [(g & d.mask).sum() / (g | d.mask).sum() for d in detections]
             if ious and max(ious) >= 0.5:
-                d = detections[int(np.argmax(ious))]
-                seen += len(ATTRIBUTES)
-                right += sum(d.attributes[a] == getattr(frame.objects[i], a) for a in ATTRIBUTES)
-                if not frame.keyframe.objects[i].in_gripper:
-                    errors.append(np.linalg.norm(np.subtract(d.pose.position, frame.keyframe.objects[i].position)))
-    assert len(truth) >= 15
-    assert recall_at(truth, found) >= RECALL_FLOOR
-    assert right / seen >= ATTRIBUTE_FLOOR
-    assert np.median(errors) <= POSITION_CEILING_M
+                matches.append((frame, i, detections[int(np.argmax(ious))]))
+    return truth, found, matches
 
 
 # Floors that catch a broken module, not the issue's goals (recall 0.95, attributes 0.95: not met, see
@@ -334,20 +340,11 @@ def test_shipped_ycb_heads_detect_and_name_ycb_objects(ycb_keyframes):
     assert perception is not agent.perception("shop-vrb2")
     assert perception.labels["name"] == sorted({o.name for o in get_object_set("ycb-vrb").objects})
     assert "cracker box" not in agent.perception("shop-vrb2").labels["name"]
-    truth, found, right, seen = [], [], 0, 0
-    for frame in samples.frames(ycb_keyframes, "train", every=3):
-        detections = perception.frame(frame.camera, frame.keyframe.image.bytes, frame.keyframe.depth.bytes)
-        gts = [(i, m) for i, m in enumerate(frame.masks) if m.any()]
-        truth.append([m for _, m in gts])
-        found.append([d.mask for d in detections])
-        for i, g in gts:
-            ious = [(g & d.mask).sum() / (g | d.mask).sum() for d in detections]
-            if ious and max(ious) >= 0.5:
-                seen += 1
-                right += detections[int(np.argmax(ious))].attributes["name"] == frame.objects[i].name
+    truth, found, matches = _matched(perception, ycb_keyframes, every=3)
+    right = sum(d.attributes["name"] == frame.objects[i].name for frame, i, d in matches)
     assert len(truth) >= 4 and sum(map(len, truth)) >= 16
     assert recall_at(truth, found) >= YCB_RECALL_FLOOR
-    assert right / seen >= YCB_NAME_FLOOR
+    assert right / len(matches) >= YCB_NAME_FLOOR
 
 
 def test_heads_of_another_dataset_are_refused(tmp_path, monkeypatch):
