@@ -6,9 +6,10 @@ that the program executor and the planner run unchanged. What the state track re
 from the agent's own action history and geometry: ``approached`` after a successful approach, held after
 a successful close, ``raised`` after a lift, ``gripper_over`` from the grip site above the perceived
 footprint, contacts from the perceived boxes (one on the other, or one's bottom inside the other's
-height: a container); after a successful lower the held object's bottom is at its support's top; after a move over an object with one held, the held object
-is where the controller puts it (its origin over the target's estimate). Measurements attach to the held object's track. Targets
-leave as ``TargetEstimate``s of the tracked pose.
+height: a container); after a successful lower the held object's bottom is at its support's top; after a
+move over an object with one held, the held object is where the controller puts it (its origin over the
+target's estimate). Measurements attach to the held object's track. Targets leave as
+``TargetEstimate``s of the tracked pose.
 
 A grasp that closes on nothing (``grasp_missed``) says the estimate of that object is off: the perceived
 pose is the same from the same view, so an approach to it again would repeat the miss. The next approaches
@@ -16,8 +17,8 @@ of that object search around it instead: the k-th miss shifts its estimate by ``
 (metres along the camera's line of sight to the object, and across it; the line of sight is where a
 pose from one view errs most). A round object that dropped from the grasp (a mug held near its handle,
 whose side its round pose does not know) is approached next with its yaw turned by ``RETRY_TURN`` per
-drop, so the controller picks other grip points around it. The planner's choice of primitive and target is untouched; ``retries``
-counts the estimates sent shifted.
+drop, so the controller picks other grip points around it. The planner's choice of primitive and target
+is untouched; ``retries`` counts the estimates sent shifted.
 """
 
 from __future__ import annotations
@@ -32,9 +33,9 @@ from shopvrb2.records import EpisodeInfo, ObjectState, Observation, TargetEstima
 from shopvrb2.sim.simulation import support_height
 
 ON_TABLE_M, CONTACT_M = 0.012, 0.015
-#: (along the line of sight, across it) in m, for the approaches after the 1st, 2nd, ... missed grasp of an object
-#: a round object's yaw (sent as 0: its pose from one view has none) after the 1st, 2nd, ... grasp that dropped it
+#: a round object's yaw turn (sent as 0: its pose from one view has none) per grasp that dropped it
 RETRY_TURN = np.pi / 2
+#: (along the line of sight, across it) in m, for the approaches after the 1st, 2nd, ... missed grasp of an object
 RETRY_OFFSETS = ((0.015, 0.0), (-0.015, 0.0), (0.0, 0.015), (0.0, -0.015), (0.03, 0.0), (-0.03, 0.0),
                  (0.0, 0.03), (0.0, -0.03))
 
@@ -163,9 +164,9 @@ class VisionScene:
 
     def _resting(self, poses: list[Pose]) -> list[Pose]:
         """Objects not held rest on something: a perceived bottom above the highest perceived top under its
-        footprint (the table's 0 where none is) goes down to it, unless it lies inside another's height (a
-container's box is not its floor; see :func:`_stacked`) (the lowest points seen of a tall object
-        can lie above its base, which the grasp height is planned from)."""
+        footprint (the table's 0 where none is) goes down to it (the lowest points seen of a tall object can
+        lie above its base, which the grasp height is planned from), unless it lies inside another's height
+        (a container's box is not its floor; see :func:`_stacked`)."""
         boxes = [p.aabb for p in poses]
         out = []
         for i, pose in enumerate(poses):

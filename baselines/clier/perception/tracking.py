@@ -8,8 +8,8 @@ still unless the robot moves them, so a track not held takes a matched detection
 detection looks whole: at least ``WHOLE_SHARE`` of the largest area the track was seen with since it last
 moved, and not ``MERGED_M`` taller than the track (the arm, or the object carried over it, hides part of it
 or merges with it; such a sighting would move the object where it is not). After a release or a drop, the
-track is loose: its next sighting that is not a fragment is taken whatever it looks like. Attributes are those of the track's
-largest sighting. Detections that match no track after the first keyframe are left
+track is loose: its next sighting that is not a fragment is taken whatever it looks like. Attributes are
+those of the track's largest sighting. Detections that match no track after the first keyframe are left
 out (the scene's objects are fixed when the instruction is given), and so are the first keyframe's
 fragments of under ``MIN_NEW_PIXELS`` pixels.
 """
