@@ -53,7 +53,7 @@ PRESS_DEPTH = 0.003  # m the set-point goes below the landing point of a lowered
 SEARCH_DEPTH = 0.03
 REST_SPEED = 0.005  # m/s: an object moving slower than this (its origin, and its rim turning) is at rest
 RELEASE_QUIET_STEPS = 2  # control steps everything stays at rest for before a released object counts as put down
-CLOSE_STEPS = 16  # control steps; the fingers settle on an object in 5-10
+CLOSE_STEPS = 24  # control steps; the fingers settle on an object in 5-10, on a thin rim in up to 20
 BUDGET = {"move": 500, "approach": 300, "lift": 120, "lower": 200}
 TABLE_LO = np.array([TABLE_CENTER_X - TABLE_SIZE[0] / 2, -TABLE_SIZE[1] / 2])
 TABLE_HI = np.array([TABLE_CENTER_X + TABLE_SIZE[0] / 2, TABLE_SIZE[1] / 2])
@@ -446,8 +446,7 @@ def lower(sim: Simulation, action: Action) -> PrimitiveResult:
         budget.spend(outcome.control_steps)
     if not landed():
         return _fail("object_dropped" if not _still_held(sim, held) else "timeout", budget.used)
-    sim.robot.target_position = sim.robot.target_position - np.array([0.0, 0.0, PRESS_DEPTH])
-    sim.robot.hold(3)  # press lightly, so the contact is established and not a bounce
+    sim.robot.press(PRESS_DEPTH, 3)  # press lightly, so the contact is established and not a bounce
     budget.spend(3)
     return _ok(budget.used)
 

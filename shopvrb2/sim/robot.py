@@ -219,6 +219,12 @@ class Robot:
         self._acceleration[:] = 0.0
         self._run(control_steps)
 
+    def press(self, depth: float, control_steps: int) -> None:
+        """Push the hand ``depth`` below where it is now for ``control_steps``: the set-point the controller
+        sees, integral term included (after a carried load lands, the term still lifts by its sag)."""
+        self.target_position = self.eef_pose()[0] - self._integral - np.array([0.0, 0.0, depth])
+        self.hold(control_steps)
+
     def settle(self, control_steps: int) -> None:
         """Hold the last target for ``control_steps`` with the integral term on, so a carried load's sag is
         taken out (a fixed duration: how long settling took would tell the load)."""

@@ -110,6 +110,10 @@ def _look_at_quat(position, target) -> tuple[float, float, float, float]:
 
 FINGER_BIT = 2  # contact bit of the finger meshes: the table has it, objects do not
 PAD_CROWN = 0.012  # m: radius of the finger pads' faces along the finger
+# m: the pads' torsional and rolling friction (condim 6). A pad meets a thin wall at one point, so the two
+# pads make an axis along the rim and the weight's couple turns the object about it; only rolling friction
+# resists that (docs/challenge.md, "The held object's pose").
+PAD_SPIN_ROLL_FRICTION = 0.1
 
 
 def _robosuite_spec() -> mujoco.MjSpec:
@@ -150,6 +154,8 @@ def _fingertip_contacts(spec: mujoco.MjSpec) -> None:
                 vertices += [(sx * hx, sy * y, z) for sx in (-1, 1) for sy in (-1, 1)]
             spec.add_mesh(name=f"{geom.name}_mesh", uservert=[c for v in vertices for c in v])
             geom.type, geom.meshname = mujoco.mjtGeom.mjGEOM_MESH, f"{geom.name}_mesh"
+            geom.condim = 6
+            geom.friction = [geom.friction[0], PAD_SPIN_ROLL_FRICTION, PAD_SPIN_ROLL_FRICTION]
         elif geom.name.startswith("gripper0_finger") and geom.name.endswith("_collision"):
             geom.conaffinity = FINGER_BIT
         elif geom.name == "table_collision":
