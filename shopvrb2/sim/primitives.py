@@ -184,8 +184,9 @@ class _Flat:
 
 def upright_footprint(sim: Simulation, i: int) -> tuple[np.ndarray, np.ndarray]:
     """Object ``i``'s xy box relative to its origin as it will stand upright on its base at its present
-    heading (its geometry turned by its yaw only): a bowl, a wine glass or a mug held by its rim hangs tilted
-    by 5-35 degrees in the grasp and rights itself when put down, so the box it hangs in is not where it lands."""
+    heading (its geometry turned by its yaw only): an object that hangs tilted (a grasp knocked askew; the
+    pads' rolling friction keeps a rim-held one within a degree) rights itself when put down, so the box it
+    hangs in is not where it lands."""
     slot = sim.world.slots[sim.slots[i]]
     yaw = sim.yaw(i)
     c, s = math.cos(yaw), math.sin(yaw)

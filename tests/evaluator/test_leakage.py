@@ -1,5 +1,5 @@
-"""Leakage: the protocol's proprioception, control steps and timings do not predict an object's weight;
-the held object's own pose does, coarsely (bounded below).
+"""Leakage: the protocol's proprioception, control steps, timings and the held object's pose do not predict
+an object's weight; the simulator's exact state would.
 
 The design is counterfactual, so appearance cannot confound it: the same objects of real scenes are lifted
 again and again with only their mass changed (drawn at random, 40–600 g; every run its own episode seed),
@@ -10,17 +10,16 @@ unloaded response, as a model learned on the public train split would give it). 
 the simulator's full-precision state finds the sag (the attack is real); on the protocol's observations it
 does no better than the appearance prior, which here (weights independent of appearance) is the mean.
 
-The held object's own pose is a physical weight cue that the protocol does not hide. Of its two causes
-one is removed: the hand sagged under the load at the end of ``lift`` (the arm's controller does not know
-the payload), 1.5–2 mm over 40–600 g; ``lift`` now settles at the top for a fixed time with the integral
-term on. The other is physical and stays: an object grasped off its centre of mass (a bowl by its rim, a
-wine glass, a mug) pivots in the grasp as it leaves the table, by 5–35° that grow with its weight (grip
-force, torsional and rolling friction, contact stiffness and MuJoCo's noslip solver were tried and do
-not change it). Its tilt and height after ``lift`` predict the weight with 0.75–0.85 of the prior's error.
-Hiding it (reporting a held object rigidly attached to the reported hand) was tried and withdrawn: the
-grasp offset really changes while carrying, so agents that align a carried object with its target looped
-(the docs' state agent fell from 199/200 to 957/1000). The cue needs the same lift as ``weigh`` and is
-far too coarse to answer a query: the test bounds it there.
+The held object's own pose was a physical weight cue. Of its two causes the first is removed in the
+controller: the hand sagged under the load at the end of ``lift`` (it does not know the payload), 1.5–2 mm
+over 40–600 g; ``lift`` now settles at the top for a fixed time with the integral term on. The second was
+the grasp: an object held off its centre of mass (a bowl by its rim, a wine glass, a mug) pivoted about the
+axis through the two pad contacts, 5–35° growing with its weight, since only rolling friction resists that
+turn; the pads now have it (``PAD_SPIN_ROLL_FRICTION``), and the tilt stays under a degree. As the protocol
+reports it, the held pose predicts the weight no better than the prior. The residual sub-degree tilt still
+follows the weight in the simulator's exact state (the attack is real, so the protocol's pose noise is what
+hides it); an agent that averaged many observations of one grasp would approach that, and even noise-free
+the pose is far too coarse to answer a query: the last test bounds it there.
 """
 
 from __future__ import annotations
@@ -139,16 +138,24 @@ def test_the_protocol_predicts_weight_no_better_than_the_prior(lifts):
         assert loo_rmse(protocol, weights, ridge) > 0.95 * prior, f"ridge {ridge}: the protocol leaks the weight"
 
 
+def test_the_held_objects_pose_as_reported_predicts_weight_no_better_than_the_prior(lifts):
+    held, weights = _centred(lifts, 4)
+    prior = loo_rmse(np.zeros((len(weights), 0)), weights, 1.0)
+    for columns in ([0], [1], [2], [3], [0, 1, 2, 3]):
+        for ridge in (1.0, 10.0, 100.0):
+            assert loo_rmse(held[:, columns], weights, ridge) > 0.95 * prior, \
+                f"columns {columns}, ridge {ridge}: the held object's slip or tilt leaks the weight"
+
+
 def test_the_held_objects_true_pose_would_weigh_it(lifts):
     held, weights = _centred(lifts, 5)
     prior = loo_rmse(np.zeros((len(weights), 0)), weights, 1.0)
     assert min(loo_rmse(held[:, [k]], weights, 1.0) for k in range(held.shape[1])) < 0.8 * prior, \
-        "the slip and tilt of a held object are the attack the protocol must hide"
+        "the residual slip and tilt of a held object are the attack the protocol's noise must hide"
 
 
-def test_the_held_objects_pose_is_far_too_coarse_to_replace_weigh(lifts):
-    held, weights = _centred(lifts, 4)
+def test_even_the_held_objects_true_pose_is_far_too_coarse_to_replace_weigh(lifts):
+    held, weights = _centred(lifts, 5)
     best = min(loo_rmse(held[:, columns], weights, ridge) for columns in ([0], [1], [2], [3], [0, 1, 2, 3]) for ridge in (1.0, 10.0))
-    worst_tolerance = max(weight_tolerance_g(w) for w in weights)
-    assert best > 0.5 * loo_rmse(np.zeros((len(weights), 0)), weights, 1.0)
-    assert best > 10 * worst_tolerance, "the held object's pose would answer weight queries without weigh"
+    worst_tolerance = max(weight_tolerance_g(w) for w in weights)  # 8 g at 600 g; the RMSE here is ~73 g
+    assert best > 5 * worst_tolerance, "the held object's pose would answer weight queries without weigh"

@@ -27,11 +27,12 @@ def test_a_bowl_held_over_a_trays_walls_is_lowered_not_dropped():
     assert oracle._move_to(sim, "left", [1], 1).primitive == "lower"
 
 
-def test_a_rim_held_bowl_is_put_down_where_it_will_stand_not_where_it_hangs():
-    """A 130 g bowl held by its rim hangs 35 degrees tilted; put down 1 cm inside the left half by the box it
-    hung in, it righted itself 2 cm over the middle line, and the oracle put it there again until its budget
-    ran out (``remove`` 400005 of seed 431856031, +stiffness). The spot is now planned with the footprint
-    it stands on once let go of."""
+def test_a_rim_held_bowl_hangs_level_and_is_put_down_wholly_on_its_half():
+    """A 130 g bowl held by its rim hung 35 degrees tilted before the pads resisted rolling; put down 1 cm
+    inside the left half by the box it hung in, it righted itself 2 cm over the middle line, and the oracle
+    put it there again until its budget ran out (``remove`` 400005 of seed 431856031, +stiffness). The spot
+    is planned with the footprint it stands on once let go of, and the bowl now hangs level, so that
+    footprint is the box it hangs in."""
     from shopvrb2.generators.config import SceneSettings
     from shopvrb2.generators.demonstrations import demonstrate
     from shopvrb2.generators.scenes import SceneGenerator
@@ -52,10 +53,12 @@ def test_a_rim_held_bowl_is_put_down_where_it_will_stand_not_where_it_hangs():
     sim.reset(scene, 0)  # the same carry, stopped before the put-down
     for primitive in ("move", "approach", "close_gripper", "lift"):
         assert execute(sim, Action(primitive=primitive, target=bowl)).success
-    assert tilt_deg(sim.pose(bowl)[1]) > 20, "it hangs tilted in the grasp"
+    assert tilt_deg(sim.pose(bowl)[1]) < 2, "the pads' rolling friction keeps it level in the grasp"
     offset = sim.pose(bowl)[0][:2] - sim.robot.eef_pose()[0][:2]
     spot = free_spot(sim, "left", bowl, offset)
     below, above = upright_footprint(sim, bowl)
     assert spot[1] + above[1] < 0, "standing, its footprint is wholly on the left half"
-    hangs_to = sim.aabb(bowl)[1][1] - sim.pose(bowl)[0][1]
-    assert above[1] > hangs_to + 0.02, "standing, it reaches 2 cm farther towards the middle line than it hangs"
+    lo, hi = sim.aabb(bowl)
+    origin = sim.pose(bowl)[0][:2]
+    assert np.allclose([*below, *above], [*(lo[:2] - origin), *(hi[:2] - origin)], atol=0.005), \
+        "hanging level, it stands where it hangs"
