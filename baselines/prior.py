@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from shopvrb2.baselines.oracle import ObservedScene, known_graph
+from shopvrb2.errors import InvalidInputError
 from shopvrb2.evaluator.protocol import answer, done, give_up, primitive
 from shopvrb2.generators import oracle
 from shopvrb2.io.dataset import load_episodes
@@ -135,7 +136,11 @@ def fit_prior(scenes: list[Scene]) -> PriorModel:
 def prepare_model(root: str | Path) -> Path:
     """Fit the prior on ``root``'s public train split, save it to a fresh temporary file and name that file in
     ``SHOPVRB2_PRIOR_MODEL`` for the agent processes; return its path."""
-    model = fit_prior(load_episodes(root, "train", images=False))
+    scenes = load_episodes(root, "train", images=False)
+    if not scenes:
+        raise InvalidInputError(f"the prior agent fits on the train split of the dataset it is evaluated on, and "
+                                f"{root} has no train scenes (generate it with a train share in --split-ratios)")
+    model = fit_prior(scenes)
     path = Path(tempfile.mkdtemp(prefix="shopvrb2-prior-")) / "prior.pkl"
     path.write_bytes(pickle.dumps(model))
     os.environ[MODEL_ENV] = str(path)

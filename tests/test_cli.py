@@ -39,6 +39,15 @@ def test_an_output_folder_with_other_files_is_refused_and_left_alone(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
 
 
+def test_the_prior_on_a_dataset_without_train_scenes_is_refused_in_one_line(tmp_path):
+    data = tmp_path / "test-only"
+    assert run("generate", "--scenes", "1", "--split-ratios", "0:0:1", "--no-sequences", "--resolution", "160x120",
+               "--workers", "0", "--out", str(data)).returncode == 0
+    out = run("evaluate", "prior", "--data", str(data), "--workers", "0", "--out", str(tmp_path / "results"))
+    assert out.returncode == 2 and "has no train scenes" in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1, out.stderr
+
+
 def test_a_rerun_with_other_settings_is_refused(small_dataset):
     out = run("generate", "--scenes", "12", "--shard-size", "4", "--seed", "8", "--out", str(small_dataset))
     assert out.returncode == 2 and "seed" in out.stderr and "differ" in out.stderr
