@@ -96,7 +96,7 @@ class SceneGenerator:
         # The object count is drawn once, and a drawn object set gets several placements before it is
         # replaced: re-sampling everything on every failure would bias scenes towards fewer, smaller objects.
         count = int(scene_rng(seed, index, 0).integers(s.min_objects, s.max_objects + 1))
-        draws, resamples = None, 0
+        draws, resamples, hidden = None, 0, 0
         for attempt in range(s.max_attempts):
             rng = scene_rng(seed, index, attempt + 1)
             if draws is None or attempt % PLACEMENTS_PER_OBJECT_SET == 0:
@@ -109,6 +109,7 @@ class SceneGenerator:
             instance = self.renderer.instances_of(geoms)
             visible = [int(np.count_nonzero(instance == d.slot)) for d in draws]
             if min(visible) < s.min_pixels:
+                hidden += 1
                 continue
             instruction = None
             if template is not None:
@@ -121,6 +122,10 @@ class SceneGenerator:
                     continue
             scene = self._record(index, seed, split, attempt + 1, draws, geoms, instance, visible)
             return scene if instruction is None else _with_instruction(scene, instruction, resamples)
+        if hidden > s.max_attempts // 2:  # placed and settled, but some object too small in the image
+            raise PlacementError(
+                f"scene {index}: in {hidden} of {s.max_attempts} placements an object covered fewer than "
+                f"{s.min_pixels} pixels at {s.width}x{s.height}. Fix: raise --resolution")
         raise PlacementError(
             f"scene {index}: no valid placement of {s.min_objects}-{s.max_objects} objects"
             + (f" for family {template.family!r}" if template else "") + f" in {s.max_attempts} attempts. "

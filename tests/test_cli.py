@@ -48,6 +48,13 @@ def test_the_prior_on_a_dataset_without_train_scenes_is_refused_in_one_line(tmp_
     assert len(out.stderr.strip().splitlines()) == 1, out.stderr
 
 
+def test_a_resolution_too_small_to_see_the_objects_is_named_as_the_cause(tmp_path):
+    out = run("generate", "--scenes", "1", "--split-ratios", "0:0:1", "--no-sequences", "--resolution", "64x48",
+              "--workers", "0", "--out", str(tmp_path / "tiny"))
+    assert out.returncode == 2 and "pixels at 64x48. Fix: raise --resolution" in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1, out.stderr
+
+
 def test_a_rerun_with_other_settings_is_refused(small_dataset):
     out = run("generate", "--scenes", "12", "--shard-size", "4", "--seed", "8", "--out", str(small_dataset))
     assert out.returncode == 2 and "seed" in out.stderr and "differ" in out.stderr
