@@ -16,7 +16,7 @@ from factories import submission_metadata
 from shopvrb2.errors import InvalidInputError
 from shopvrb2.evaluator.codes import CATEGORIES, ExitCode
 from shopvrb2.evaluator.leaderboard import load_entry, rank_entries, render_leaderboard
-from shopvrb2.evaluator.signing import sign_submission
+from shopvrb2.evaluator.signing import PROTOCOL_VERSION, sign_submission
 from shopvrb2.io.shards import write_shard
 from shopvrb2.records import ActionLogEntry, EpisodeResult
 
@@ -226,12 +226,12 @@ def test_boards_are_split_by_dataset_split_kind_track_disturbance_and_profile(su
               moved(entries[2], weight_profile="heavy"), moved(entries[2], split_kind="challenge")]
     html = render_leaderboard([entries[0], *others], tmp_path / "site").read_text(encoding="utf-8")
     titles = re.findall(r"<h2>([^<]+)</h2>", html)
-    assert len(titles) == 6 and "SHOP-VRB2 / test (reproducible) / state track / weights default / protocol 2" in titles
-    assert {"SHOP-VRB2 / test (challenge) / state track / weights default / protocol 2",
-            "SHOP-VRB2 / test (reproducible) / vision track / weights default / protocol 2",
-            "SHOP-VRB2 / test (reproducible) / state track / disturbed / weights default / protocol 2",
-            "SHOP-VRB2 / test (reproducible) / state track / weights heavy / protocol 2",
-            "YCB-VRB / test (reproducible) / state track / weights default / protocol 2"} < set(titles)
+    assert len(titles) == 6 and f"SHOP-VRB2 / test (reproducible) / state track / weights default / protocol {PROTOCOL_VERSION}" in titles
+    assert {f"SHOP-VRB2 / test (challenge) / state track / weights default / protocol {PROTOCOL_VERSION}",
+            f"SHOP-VRB2 / test (reproducible) / vision track / weights default / protocol {PROTOCOL_VERSION}",
+            f"SHOP-VRB2 / test (reproducible) / state track / disturbed / weights default / protocol {PROTOCOL_VERSION}",
+            f"SHOP-VRB2 / test (reproducible) / state track / weights heavy / protocol {PROTOCOL_VERSION}",
+            f"YCB-VRB / test (reproducible) / state track / weights default / protocol {PROTOCOL_VERSION}"} < set(titles)
     assert re.findall(r'<td class="rank">(\d+)</td>', html) == ["1"] * 6
 
 
