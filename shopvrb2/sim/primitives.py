@@ -39,7 +39,13 @@ REACH = (0.27, 0.80)  # m: horizontal distance from the robot base the hand can 
 ZONES = {"left": -1.0, "right": 1.0}  # sign of y
 ZONE_X, ZONE_Y = (0.28, 0.72), (0.05, 0.33)
 SIDE_MARGIN = 0.01  # m: a put-down footprint stays this far from the table's middle line
-PLACE_REACH = 0.76  # m: the farthest a put-down spot is from the base (low poses reach less far)  # free-spot search region of a table part (|y|)
+# m: the farthest the hand is sent from the base to put an object down. Carrying, the hand is 0.15-0.3 m
+# up, where the controller stretches the elbow (joint 4) to its limit beyond about 0.74 m and then sinks
+# instead of reaching (a thermos carried to 0.744 m ended 10 cm under its set-point out of move's budget)
+PLACE_REACH = 0.72
+#: m: the nearest to the base a grasp point is preferred: nearer, at grasp height, the folded elbow (joint 4)
+#: meets its limit; a glass rim-grasped at 0.276 m ended 2 cm short and the arm could not leave it in budget
+GRASP_REACH = (0.30, REACH[1])
 EMPTY_ZONE_HEIGHT = 0.20
 MIN_SPOT_CLEARANCE = 0.008
 SPOT_GRIDS = (0.02, 0.01)  # m: free-spot search grids, the finer one tried where the coarser has no spot
@@ -319,7 +325,7 @@ def approach(sim: Simulation, action: Action) -> PrimitiveResult:
         return _fail("ungraspable")
     position, yaw, _, target_hi = sim.planning_pose(i)
     obstacles = [(lo[:2], hi[:2], hi[2]) for lo, hi in (sim.aabb(j) for j in range(sim.count) if j != i)]
-    grasp = plan_grasp(slot.grasp, position, yaw, obstacles, (TABLE_LO, TABLE_HI), reach=REACH,
+    grasp = plan_grasp(slot.grasp, position, yaw, obstacles, (TABLE_LO, TABLE_HI), reach=GRASP_REACH,
                        avoid=tuple(sim.collided_headings.get(i, ())))
     if not _reachable(grasp.position[:2]):
         return _fail("unreachable")
