@@ -34,6 +34,10 @@ class GraspPose:
     opening: float  # m between the pads' travel positions before closing
     kind: str
     clearance: float  # m from the pads (and the hand, over tall neighbours) to the nearest neighbour footprint
+    #: what a collision is remembered by (``plan_grasp``'s ``avoid``): the closing heading for a side grasp
+    #: (a parallel gripper is the same turned by 180 degrees); for a rim grasp the direction from the object's
+    #: origin to the gripped point, since the far and the near side of a rim share a heading but not a path
+    avoid_key: float = 0.0
 
 
 def reference_yaw(point) -> float:
@@ -104,9 +108,9 @@ def plan_grasp(grasp: GraspGeometry, position: np.ndarray, yaw: float,
     tops = np.array([o[2] for o in obstacles], dtype=np.float64)
     over_hand, over_forearm = tops > grip_z + HAND_BOTTOM, tops > grip_z + FOREARM_BOTTOM
     table_lo, table_hi = table_bounds
-    for point, heading, opening in _candidates(grasp, position, yaw, full_opening):
+    for point, raw, opening in _candidates(grasp, position, yaw, full_opening):
         reference = reference_yaw(point)
-        heading = _wrap_half_turn(heading, reference)
+        heading = _wrap_half_turn(raw, reference)
         axis = np.array([math.cos(heading), math.sin(heading)])
         across = np.array([-axis[1], axis[0]])
         pads = np.array([point + sign * axis * (opening / 2 + PAD_HALF_THICKNESS) + c * across * PAD_HALF_WIDTH
@@ -121,12 +125,13 @@ def plan_grasp(grasp: GraspGeometry, position: np.ndarray, yaw: float,
                                  - FOREARM_RADIUS)
         clearance = float(min(d.min() for d in distances))
         reachable = reach[0] <= float(np.hypot(*point)) <= reach[1]
-        fresh = all(abs(math.remainder(heading - a, math.pi)) > AVOID_ANGLE for a in avoid)
+        key_angle, period = (raw, 2 * math.pi) if grasp.kind == "rim" else (heading, math.pi)
+        fresh = all(abs(math.remainder(key_angle - a, period)) > AVOID_ANGLE for a in avoid)
         key = (fresh, reachable, round(min(clearance, 0.05), 3), -abs(heading - reference))
         if best_key is None or key > best_key:
             best_key = key
             best = GraspPose(np.array([point[0], point[1], grip_z]), heading, opening, grasp.kind,
-                             float(clearance))
+                             float(clearance), key_angle)
     if best is None:
         raise ValueError("grasp geometry has no admissible candidate")
     return best

@@ -18,8 +18,8 @@ import math
 import numpy as np
 
 from shopvrb2.records import Action, PrimitiveResult
-from shopvrb2.sim.grasp import HAND_BOTTOM, box_distances, hand_outline, plan_grasp
-from shopvrb2.sim.robot import CONTROL_HZ, gripper_down
+from shopvrb2.sim.grasp import HAND_BOTTOM, box_distances, hand_outline, plan_grasp, reference_yaw
+from shopvrb2.sim.robot import CONTROL_HZ, closing_yaw, gripper_down
 from shopvrb2.sim.sensors import READING_SECONDS, stiffness_from_squeeze
 from shopvrb2.sim.simulation import FINGER_1, FINGER_2, ROBOT, Simulation
 from shopvrb2.world.assembly import TABLE_CENTER_X, TABLE_SIZE
@@ -46,6 +46,10 @@ PLACE_REACH = 0.72
 #: m: the nearest to the base a grasp point is preferred: nearer, at grasp height, the folded elbow (joint 4)
 #: meets its limit; a glass rim-grasped at 0.276 m ended 2 cm short and the arm could not leave it in budget
 GRASP_REACH = (0.30, REACH[1])
+CARRY_TURNS = np.radians(np.arange(15, 181, 15))  # turns of the hand tried, both ways, to bring a carry into reach
+#: rad: the most a turned hand's closing axis is sent from the heading the arm's wrist reaches at home (joint
+#: 7 spans -166..166 degrees about a home of 45)
+WRIST_SPAN = 2.0
 EMPTY_ZONE_HEIGHT = 0.20
 MIN_SPOT_CLEARANCE = 0.008
 SPOT_GRIDS = (0.02, 0.01)  # m: free-spot search grids, the finer one tried where the coarser has no spot
@@ -273,11 +277,28 @@ def _best_spot(side: str, step: float, offset: np.ndarray, below: np.ndarray, ab
 # -- the primitives ---------------------------------------------------------------------------------
 
 
+def _turn_into_reach(sim: Simulation, target_xy: np.ndarray, offset: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """(hand rotation, hand xy) that carries the held object's origin over ``target_xy`` with the hand turned
+    about the vertical by the smallest of ``CARRY_TURNS`` that puts the hand within reach (the object, at
+    ``offset`` from the hand, turns with it); None if none does. A bowl held by the rim on its far side from
+    the base, carried over an object near the base, would need the hand nearer the base than it can work."""
+    yaw = closing_yaw(sim.robot.eef_pose()[1])
+    for turn in (sign * a for a in CARRY_TURNS for sign in (1.0, -1.0)):
+        c, s = math.cos(turn), math.sin(turn)
+        hand = target_xy - np.array([c * offset[0] - s * offset[1], s * offset[0] + c * offset[1]])
+        heading = yaw + turn
+        if (REACH[0] + 0.01 <= float(np.hypot(*hand)) <= REACH[1] - 0.01
+                and abs(math.remainder(heading - reference_yaw(hand), 2 * math.pi)) <= WRIST_SPAN):
+            return gripper_down(heading), hand
+    return None
+
+
 def move(sim: Simulation, action: Action) -> PrimitiveResult:
     """Fly over an object (a carried object's origin over the target's) or to a free spot of a table part."""
     held = sim.held_object()
     offset, hang = _carry(sim, held)
     budget = _Budget(BUDGET["move"])
+    rotation = None  # the hand keeps its heading
     if action.side:
         if action.side not in ZONES:
             return _fail("bad_target")
@@ -296,11 +317,13 @@ def move(sim: Simulation, action: Action) -> PrimitiveResult:
         goal_xy = position[:2] - offset
         if held is None:  # hover over the reachable part of the object (its far edge may be out of reach)
             goal_xy = _into_reach(goal_xy)
+        elif not _reachable(goal_xy) and (turned := _turn_into_reach(sim, position[:2], offset)) is not None:
+            rotation, goal_xy = turned
         goal_z = top + (CARRY_CLEARANCE + hang if held is not None else HOVER)
     if not _reachable(goal_xy):
         return _fail("unreachable")
     exclude = {held} if held is not None else set()
-    if not _travel(sim, goal_xy, min(goal_z, MAX_HEIGHT), None, budget, exclude, hang, carrying=held is not None):
+    if not _travel(sim, goal_xy, min(goal_z, MAX_HEIGHT), rotation, budget, exclude, hang, carrying=held is not None):
         return _fail("object_dropped" if not _still_held(sim, held) else "timeout", budget.used)
     if not _still_held(sim, held):
         return _fail("object_dropped", budget.used)
@@ -352,7 +375,7 @@ def approach(sim: Simulation, action: Action) -> PrimitiveResult:
 
 def _collided(sim: Simulation, i: int, grasp, budget: _Budget) -> PrimitiveResult:
     """A collision on the way to a grasp: remember its heading, so the next approach of ``i`` tries another."""
-    sim.collided_headings.setdefault(i, []).append(grasp.yaw)
+    sim.collided_headings.setdefault(i, []).append(grasp.avoid_key)
     return _fail("collision", budget.used)
 
 
