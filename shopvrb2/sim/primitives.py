@@ -43,8 +43,9 @@ SIDE_MARGIN = 0.01  # m: a put-down footprint stays this far from the table's mi
 # up, where the controller stretches the elbow (joint 4) to its limit beyond about 0.74 m and then sinks
 # instead of reaching (a thermos carried to 0.744 m ended 10 cm under its set-point out of move's budget)
 PLACE_REACH = 0.72
-#: m: the nearest to the base a grasp point is preferred: nearer, at grasp height, the folded elbow (joint 4)
-#: meets its limit; a glass rim-grasped at 0.276 m ended 2 cm short and the arm could not leave it in budget
+#: m: the nearest to the base a grasp point is preferred and a carried object is brought: nearer, low over the
+#: table, the folded elbow (joint 4) meets its limit (a glass rim-grasped at 0.276 m ended 2 cm short and the
+#: arm could not leave it in budget; a bowl carried to 0.27 m, 0.12 m up, did not get there)
 GRASP_REACH = (0.30, REACH[1])
 CARRY_TURNS = np.radians(np.arange(15, 181, 15))  # turns of the hand tried, both ways, to bring a carry into reach
 #: rad: the most a turned hand's closing axis is sent from the heading the arm's wrist reaches at home (joint
@@ -287,10 +288,15 @@ def _turn_into_reach(sim: Simulation, target_xy: np.ndarray, offset: np.ndarray)
         c, s = math.cos(turn), math.sin(turn)
         hand = target_xy - np.array([c * offset[0] - s * offset[1], s * offset[0] + c * offset[1]])
         heading = yaw + turn
-        if (REACH[0] + 0.01 <= float(np.hypot(*hand)) <= REACH[1] - 0.01
-                and abs(math.remainder(heading - reference_yaw(hand), 2 * math.pi)) <= WRIST_SPAN):
+        if _works_at(hand) and abs(math.remainder(heading - reference_yaw(hand), 2 * math.pi)) <= WRIST_SPAN:
             return gripper_down(heading), hand
     return None
+
+
+def _works_at(xy: np.ndarray) -> bool:
+    """Whether a carrying hand at ``xy`` is where the arm works well: within ``GRASP_REACH[0]`` to
+    ``PLACE_REACH`` of the base (``REACH`` is where it works at all)."""
+    return GRASP_REACH[0] <= float(np.hypot(*xy)) <= PLACE_REACH
 
 
 def move(sim: Simulation, action: Action) -> PrimitiveResult:
@@ -317,7 +323,7 @@ def move(sim: Simulation, action: Action) -> PrimitiveResult:
         goal_xy = position[:2] - offset
         if held is None:  # hover over the reachable part of the object (its far edge may be out of reach)
             goal_xy = _into_reach(goal_xy)
-        elif not _reachable(goal_xy) and (turned := _turn_into_reach(sim, position[:2], offset)) is not None:
+        elif not _works_at(goal_xy) and (turned := _turn_into_reach(sim, position[:2], offset)) is not None:
             rotation, goal_xy = turned
         goal_z = top + (CARRY_CLEARANCE + hang if held is not None else HOVER)
     if not _reachable(goal_xy):
@@ -387,6 +393,9 @@ def close_gripper(sim: Simulation, action: Action) -> PrimitiveResult:
     steps = sim.robot.actuate_gripper(True, min_steps=CLOSE_STEPS)
     sim.robot.hold(2)
     if sim.held_object() is None:
+        grasp = sim.grasps.get(action.target)
+        if grasp is not None:  # like a collision: the next approach of the target tries another grasp
+            sim.collided_headings.setdefault(action.target, []).append(grasp.avoid_key)
         return _fail("grasp_missed", steps + 2)
     return _ok(steps + 2)
 
@@ -412,7 +421,8 @@ def open_gripper(sim: Simulation, action: Action) -> PrimitiveResult:
     # an object that slipped to one finger (on landing) is let go of like a held one
     released = held if held is not None else next(
         (i for i in range(sim.count) if sim.contacts_of(i, pairs) & {FINGER_1, FINGER_2}), None)
-    steps = sim.robot.actuate_gripper(False, opening=opening)
+    missed = released is None and sim.robot.closing()  # closed on nothing: back off too, so the next grasp
+    steps = sim.robot.actuate_gripper(False, opening=opening)  # of it is approached afresh, not repeated
     if released is not None:
         quiet = 0  # what it was let go onto may go on moving (a stack settling or tipping): all at rest
         for _ in range(CONTROL_HZ):
@@ -421,6 +431,7 @@ def open_gripper(sim: Simulation, action: Action) -> PrimitiveResult:
             quiet = quiet + 1 if all(_resting(sim, j) for j in range(sim.count)) else 0
             if quiet >= RELEASE_QUIET_STEPS:
                 break
+    if released is not None or missed:
         eef = sim.robot.eef_pose()[0]  # back off vertically, so no finger keeps touching what was let go of
         outcome = sim.robot.move_to((eef[0], eef[1], min(MAX_HEIGHT, eef[2] + RETREAT)), None, budget=40,
                                     speed=sim.robot.limits.slow_speed * 2, via=True)

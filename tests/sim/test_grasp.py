@@ -35,3 +35,30 @@ def test_plan_grasp_turns_the_fingers_away_from_a_close_neighbour():
     crowded = plan_grasp(side, position, 0.0, neighbour, table)
     assert abs(math.sin(crowded.yaw)) > abs(math.cos(crowded.yaw))  # closing across, the hand clear of the box
     assert 0.05 - HAND_HALF_WIDTH - 1e-9 <= crowded.clearance < free.clearance
+
+
+def test_a_rim_grasp_that_collided_rules_out_its_point_not_the_far_side_of_the_rim():
+    rim = GraspGeometry(kind="rim", width=0.004, grip_z=0.05, radius=0.06)
+    table = (np.array([0.0, -0.6]), np.array([1.0, 0.6]))
+    position = np.array([0.5, 0.0, 0.0])
+    first = plan_grasp(rim, position, 0.0, [], table)
+    side = first.position[:2] - position[:2]
+    assert math.isclose(math.remainder(first.avoid_key - math.atan2(side[1], side[0]), 2 * math.pi), 0.0, abs_tol=1e-9)
+    # the point opposite shares the closing heading (mod 180 degrees) but lies on the other side of the rim:
+    # after a collision at the first point, every point but those within AVOID_ANGLE of it stays fresh
+    again = plan_grasp(rim, position, 0.0, [], table, avoid=(first.avoid_key,))
+    moved = math.remainder(again.avoid_key - first.avoid_key, 2 * math.pi)
+    assert abs(moved) > math.radians(40)
+    opposite = plan_grasp(rim, position, 0.0, [], table, avoid=tuple(
+        first.avoid_key + math.radians(a) for a in range(-120, 121, 30)))
+    assert abs(math.remainder(opposite.avoid_key - first.avoid_key, 2 * math.pi)) > math.radians(150)
+
+
+def test_a_side_grasp_that_collided_rules_out_its_heading_both_ways():
+    side = GraspGeometry(kind="side", width=0.06, grip_z=0.05, radius=0.0)
+    table = (np.array([0.0, -0.6]), np.array([1.0, 0.6]))
+    position = np.array([0.5, 0.0, 0.0])
+    first = plan_grasp(side, position, 0.0, [], table)
+    assert first.avoid_key == first.yaw
+    again = plan_grasp(side, position, 0.0, [], table, avoid=(first.yaw + math.pi,))  # the same heading
+    assert abs(math.remainder(again.yaw - first.yaw, math.pi)) > math.radians(40)

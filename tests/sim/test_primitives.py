@@ -162,3 +162,22 @@ def test_weighing_stays_within_its_own_tolerance(sim):
         reading = act(sim, "weigh", 0).value
         errors.append(abs(reading - grams) / weight_tolerance_g(grams))
     assert max(errors) < 1.0, errors
+
+
+def test_a_carry_over_an_object_near_the_base_turns_the_hand_into_reach(sim):
+    # a bowl rim-held on its side facing the base, carried over a bowl 0.285 m from the base: with the hand's
+    # heading kept, the hand would have to be nearer the base than it works (REACH); it turns instead
+    from shopvrb2.sim.primitives import REACH, _carry
+
+    scene = hand_built_scene([dict(model="bowl2", material="ceramic", weight_g=160.0, xy=(0.45, -0.2)),
+                              dict(model="bowl2", material="ceramic", weight_g=190.0, xy=(0.285, 0.0))])
+    sim.reset(scene, seed=1)
+    for primitive in ("move", "approach", "close_gripper", "lift"):
+        assert act(sim, primitive, 0).success, primitive
+    offset, _ = _carry(sim, 0)
+    assert np.hypot(*(sim.pose(1)[0][:2] - offset)) < REACH[0], "the unturned carry is out of reach"
+    assert act(sim, "move", 1).success
+    assert np.linalg.norm(sim.pose(0)[0][:2] - sim.pose(1)[0][:2]) < 0.02, "carried over the other bowl's centre"
+    assert act(sim, "lower", 0).success and act(sim, "open_gripper").success
+    sim.robot.hold(20)
+    assert sim.rests_on(0, 1)
