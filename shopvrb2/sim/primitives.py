@@ -18,8 +18,8 @@ import math
 import numpy as np
 
 from shopvrb2.records import Action, PrimitiveResult
-from shopvrb2.sim.grasp import HAND_BOTTOM, box_distances, hand_outline, plan_grasp
-from shopvrb2.sim.robot import CONTROL_HZ, gripper_down
+from shopvrb2.sim.grasp import HAND_BOTTOM, box_distances, hand_outline, plan_grasp, reference_yaw
+from shopvrb2.sim.robot import CONTROL_HZ, closing_yaw, gripper_down
 from shopvrb2.sim.sensors import READING_SECONDS, stiffness_from_squeeze
 from shopvrb2.sim.simulation import FINGER_1, FINGER_2, ROBOT, Simulation
 from shopvrb2.world.assembly import TABLE_CENTER_X, TABLE_SIZE
@@ -39,7 +39,18 @@ REACH = (0.27, 0.80)  # m: horizontal distance from the robot base the hand can 
 ZONES = {"left": -1.0, "right": 1.0}  # sign of y
 ZONE_X, ZONE_Y = (0.28, 0.72), (0.05, 0.33)
 SIDE_MARGIN = 0.01  # m: a put-down footprint stays this far from the table's middle line
-PLACE_REACH = 0.76  # m: the farthest a put-down spot is from the base (low poses reach less far)  # free-spot search region of a table part (|y|)
+# m: the farthest the hand is sent from the base to put an object down. Carrying, the hand is 0.15-0.3 m
+# up, where the controller stretches the elbow (joint 4) to its limit beyond about 0.74 m and then sinks
+# instead of reaching (a thermos carried to 0.744 m ended 10 cm under its set-point out of move's budget)
+PLACE_REACH = 0.72
+#: m: the nearest to the base a grasp point is preferred and a carried object is brought: nearer, low over the
+#: table, the folded elbow (joint 4) meets its limit (a glass rim-grasped at 0.276 m ended 2 cm short and the
+#: arm could not leave it in budget; a bowl carried to 0.27 m, 0.12 m up, did not get there)
+GRASP_REACH = (0.30, REACH[1])
+CARRY_TURNS = np.radians(np.arange(15, 181, 15))  # turns of the hand tried, both ways, to bring a carry into reach
+#: rad: the most a turned hand's closing axis is sent from the heading the arm's wrist reaches at home (joint
+#: 7 spans -166..166 degrees about a home of 45)
+WRIST_SPAN = 2.0
 EMPTY_ZONE_HEIGHT = 0.20
 MIN_SPOT_CLEARANCE = 0.008
 SPOT_GRIDS = (0.02, 0.01)  # m: free-spot search grids, the finer one tried where the coarser has no spot
@@ -268,11 +279,33 @@ def _best_spot(side: str, step: float, offset: np.ndarray, below: np.ndarray, ab
 # -- the primitives ---------------------------------------------------------------------------------
 
 
+def _turn_into_reach(sim: Simulation, target_xy: np.ndarray, offset: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """(hand rotation, hand xy) that carries the held object's origin over ``target_xy`` with the hand turned
+    about the vertical by the smallest of ``CARRY_TURNS`` that puts the hand within reach (the object, at
+    ``offset`` from the hand, turns with it); None if none does. A bowl held by the rim on its far side from
+    the base, carried over an object near the base, would need the hand nearer the base than it can work."""
+    yaw = closing_yaw(sim.robot.eef_pose()[1])
+    for turn in (sign * a for a in CARRY_TURNS for sign in (1.0, -1.0)):
+        c, s = math.cos(turn), math.sin(turn)
+        hand = target_xy - np.array([c * offset[0] - s * offset[1], s * offset[0] + c * offset[1]])
+        heading = yaw + turn
+        if _works_at(hand) and abs(math.remainder(heading - reference_yaw(hand), 2 * math.pi)) <= WRIST_SPAN:
+            return gripper_down(heading), hand
+    return None
+
+
+def _works_at(xy: np.ndarray) -> bool:
+    """Whether a carrying hand at ``xy`` is where the arm works well: within ``GRASP_REACH[0]`` to
+    ``PLACE_REACH`` of the base (``REACH`` is where it works at all)."""
+    return GRASP_REACH[0] <= float(np.hypot(*xy)) <= PLACE_REACH
+
+
 def move(sim: Simulation, action: Action) -> PrimitiveResult:
     """Fly over an object (a carried object's origin over the target's) or to a free spot of a table part."""
     held = sim.held_object()
     offset, hang = _carry(sim, held)
     budget = _Budget(BUDGET["move"])
+    rotation = None  # the hand keeps its heading
     if action.side:
         if action.side not in ZONES:
             return _fail("bad_target")
@@ -291,11 +324,13 @@ def move(sim: Simulation, action: Action) -> PrimitiveResult:
         goal_xy = position[:2] - offset
         if held is None:  # hover over the reachable part of the object (its far edge may be out of reach)
             goal_xy = _into_reach(goal_xy)
+        elif not _works_at(goal_xy) and (turned := _turn_into_reach(sim, position[:2], offset)) is not None:
+            rotation, goal_xy = turned
         goal_z = top + (CARRY_CLEARANCE + hang if held is not None else HOVER)
     if not _reachable(goal_xy):
         return _fail("unreachable")
     exclude = {held} if held is not None else set()
-    if not _travel(sim, goal_xy, min(goal_z, MAX_HEIGHT), None, budget, exclude, hang, carrying=held is not None):
+    if not _travel(sim, goal_xy, min(goal_z, MAX_HEIGHT), rotation, budget, exclude, hang, carrying=held is not None):
         return _fail("object_dropped" if not _still_held(sim, held) else "timeout", budget.used)
     if not _still_held(sim, held):
         return _fail("object_dropped", budget.used)
@@ -320,7 +355,7 @@ def approach(sim: Simulation, action: Action) -> PrimitiveResult:
         return _fail("ungraspable")
     position, yaw, _, target_hi = sim.planning_pose(i)
     obstacles = [(lo[:2], hi[:2], hi[2]) for lo, hi in (sim.aabb(j) for j in range(sim.count) if j != i)]
-    grasp = plan_grasp(slot.grasp, position, yaw, obstacles, (TABLE_LO, TABLE_HI), reach=REACH,
+    grasp = plan_grasp(slot.grasp, position, yaw, obstacles, (TABLE_LO, TABLE_HI), reach=GRASP_REACH,
                        avoid=tuple(sim.collided_headings.get(i, ())))
     if not _reachable(grasp.position[:2]):
         return _fail("unreachable")
@@ -347,7 +382,7 @@ def approach(sim: Simulation, action: Action) -> PrimitiveResult:
 
 def _collided(sim: Simulation, i: int, grasp, budget: _Budget) -> PrimitiveResult:
     """A collision on the way to a grasp: remember its heading, so the next approach of ``i`` tries another."""
-    sim.collided_headings.setdefault(i, []).append(grasp.yaw)
+    sim.collided_headings.setdefault(i, []).append(grasp.avoid_key)
     return _fail("collision", budget.used)
 
 
@@ -359,6 +394,9 @@ def close_gripper(sim: Simulation, action: Action) -> PrimitiveResult:
     steps = sim.robot.actuate_gripper(True, min_steps=CLOSE_STEPS)
     sim.robot.hold(2)
     if sim.held_object() is None:
+        grasp = sim.grasps.get(action.target)
+        if grasp is not None:  # like a collision: the next approach of the target tries another grasp
+            sim.collided_headings.setdefault(action.target, []).append(grasp.avoid_key)
         return _fail("grasp_missed", steps + 2)
     return _ok(steps + 2)
 
@@ -384,7 +422,8 @@ def open_gripper(sim: Simulation, action: Action) -> PrimitiveResult:
     # an object that slipped to one finger (on landing) is let go of like a held one
     released = held if held is not None else next(
         (i for i in range(sim.count) if sim.contacts_of(i, pairs) & {FINGER_1, FINGER_2}), None)
-    steps = sim.robot.actuate_gripper(False, opening=opening)
+    missed = released is None and sim.robot.closing()  # closed on nothing: back off too, so the next grasp
+    steps = sim.robot.actuate_gripper(False, opening=opening)  # of it is approached afresh, not repeated
     if released is not None:
         quiet = 0  # what it was let go onto may go on moving (a stack settling or tipping): all at rest
         for _ in range(CONTROL_HZ):
@@ -393,6 +432,7 @@ def open_gripper(sim: Simulation, action: Action) -> PrimitiveResult:
             quiet = quiet + 1 if all(_resting(sim, j) for j in range(sim.count)) else 0
             if quiet >= RELEASE_QUIET_STEPS:
                 break
+    if released is not None or missed:
         eef = sim.robot.eef_pose()[0]  # back off vertically, so no finger keeps touching what was let go of
         outcome = sim.robot.move_to((eef[0], eef[1], min(MAX_HEIGHT, eef[2] + RETREAT)), None, budget=40,
                                     speed=sim.robot.limits.slow_speed * 2, via=True)
