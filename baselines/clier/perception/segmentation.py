@@ -25,6 +25,8 @@ CLASSES = ("background", "table", "robot", "object")
 OBJECT = CLASSES.index("object")
 MIN_PIXELS = 3  # at half resolution
 ABOVE_TABLE_M = 0.003
+STEP_M = 0.12
+SPLIT_PIXELS = 40
 
 
 def _block(cin: int, cout: int, stride: int = 1) -> nn.Sequential:
@@ -92,6 +94,51 @@ class Instance:
     score: float
 
 
+def depth_steps(points: np.ndarray) -> np.ndarray:
+    """Pixels (h, w) with a 4-neighbour whose world point lies more than ``STEP_M`` away from theirs."""
+    step = np.zeros(points.shape[:2], bool)
+    dx = np.linalg.norm(points[:, 1:] - points[:, :-1], axis=-1) > STEP_M
+    dy = np.linalg.norm(points[1:] - points[:-1], axis=-1) > STEP_M
+    step[:, 1:] |= dx
+    step[:, :-1] |= dx
+    step[1:] |= dy
+    step[:-1] |= dy
+    return step
+
+
+def split_at_depth_steps(labels: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Split each component that a depth step cuts into two or more parts of ``SPLIT_PIXELS`` or more."""
+    step = depth_steps(points)
+    out = labels.copy()
+    nxt = int(labels.max()) + 1
+    for k in range(1, int(labels.max()) + 1):
+        comp = labels == k
+        inner = comp & ~step
+        n, sub = cv2.connectedComponents(inner.astype(np.uint8), connectivity=4)
+        if n < 3:
+            continue
+        sizes = np.bincount(sub[inner], minlength=n)
+        big = [c for c in range(1, n) if sizes[c] >= SPLIT_PIXELS]
+        if len(big) < 2:
+            continue
+        new = np.zeros_like(labels)
+        new[sub == big[0]] = k
+        for c in big[1:]:
+            new[sub == c] = nxt
+            nxt += 1
+        rest = comp & (new == 0)
+        while rest.any():
+            grown = cv2.dilate(new.astype(np.uint16), np.ones((3, 3), np.uint8)).astype(np.int32)
+            grown_rest = rest & (grown > 0)
+            if not grown_rest.any():
+                new[rest] = k
+                break
+            new[grown_rest] = grown[grown_rest]
+            rest = comp & (new == 0)
+        out[comp] = new[comp]
+    return out
+
+
 def group(logits: np.ndarray, points: np.ndarray, depth: np.ndarray) -> list[Instance]:
     """Instances from the network's output (len(CLASSES) + 1, h, w) and the full-resolution world points."""
     probs = np.exp(logits[:-1] - logits[:-1].max(0))
@@ -108,6 +155,8 @@ def group(logits: np.ndarray, points: np.ndarray, depth: np.ndarray) -> list[Ins
     for _ in range(3):  # grow the components back over the boundary pixels
         grown = cv2.dilate(labels.astype(np.uint16), np.ones((3, 3), np.uint8)).astype(np.int32)
         labels = np.where((labels == 0) & is_object, grown, labels)
+    labels = split_at_depth_steps(labels, points[SCALE // 2::SCALE, SCALE // 2::SCALE][:labels.shape[0], :labels.shape[1]])
+    keep = np.arange(1, labels.max() + 1)
     h, w = depth.shape
     full = cv2.resize(labels.astype(np.uint16), (w, h), interpolation=cv2.INTER_NEAREST).astype(np.int32)
     low = (depth <= 0) | (points[..., 2] < ABOVE_TABLE_M)
