@@ -166,13 +166,17 @@ class ClierAgent:
         if self.program is None:
             return give_up("program_error")
         if self.scene is not None:  # vision: the graph from perception, as the state track would report it
+            retries = self.scene.retries
             observation = observation.model_copy(update={"objects": self.scene.states(observation)})
+            self.stats["retry_offset"] += self.scene.retries - retries  # searches after a bad_target
             if not observation.objects:
                 return give_up("recognition_error")
             if not self.graph.objects:
                 self.graph = SceneGraph(self.scene.objects)
         self.graph.update(observation)
         result = self.graph.run(self.program)
+        if result.status == Status.FAILURE and self.scene is not None:  # a filter the perceived attributes miss
+            result = self._relabel(result)
         if result.status == Status.FAILURE:
             return give_up("program_error")
         if result.status == Status.ANSWER:
@@ -185,6 +189,19 @@ class ClierAgent:
             self.stats["network"] += 1
             chosen = self.planner(observation, sub_goal(result, observation))
         return chosen if self.scene is None else self._with_estimate(chosen)
+
+    def _relabel(self, result):
+        """Where the program fails on the perceived attributes, the relabels under which it runs (see
+        :meth:`~shopvrb2.baselines.clier.vision.VisionScene.relabelled`), kept for the episode."""
+        changes = self.scene.relabelled(self.program, self.graph.executor_graph())
+        if not changes:
+            return result
+        objects = {o.index: o for o in self.graph.objects}
+        for index, attribute, value in changes:
+            objects[index] = objects[index].model_copy(update={attribute: value})
+        self.graph.objects = sorted(objects.values(), key=lambda o: o.index)
+        self.stats["relabel"] += len(changes)
+        return self.graph.run(self.program)
 
     def _with_estimate(self, action: AgentAction) -> AgentAction:
         """A vision-track action: the target index becomes the tracked object's estimate."""

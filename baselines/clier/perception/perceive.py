@@ -9,7 +9,7 @@ detection whose centre lies outside the table top (a fixture beyond its far edge
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
@@ -32,13 +32,16 @@ from shopvrb2.sim.primitives import TABLE_HI, TABLE_LO
 
 @dataclass(frozen=True)
 class Detection:
-    """A perceived object: mask, segmentation score, attributes (with their probabilities) and pose."""
+    """A perceived object: mask, segmentation score, attributes (with their probabilities) and pose;
+    ``probabilities`` has the attribute head's whole distribution (attribute → label → probability)."""
 
     mask: np.ndarray
     score: float
     attributes: dict[str, str]
     confidence: dict[str, float]
     pose: Pose
+    probabilities: dict[str, dict[str, float]] = field(default_factory=dict)
+    see_through: bool = False  # placed from its silhouette, standing on the table: its height is not measured
 
 
 class Perception:
@@ -62,19 +65,21 @@ class Perception:
         regressed = regressed.numpy()
         found = []
         for k, (inst, c) in enumerate(zip(instances, crops, strict=True)):
-            attrs, conf = {}, {}
+            attrs, conf, dist = {}, {}, {}
             for name in ATTRIBUTES:
                 p = torch.softmax(logits[name][k], 0)
                 attrs[name], conf[name] = self.labels[name][int(p.argmax())], float(p.max())
+                dist[name] = {label: float(q) for label, q in zip(self.labels[name], p.tolist(), strict=True)}
             see_through = (attrs["material"] == "glass"
                            or np.mean(points[inst.mask][:, 2] < SEE_THROUGH_M) > SEE_THROUGH_SHARE)
             round_shape = attrs["shape"] in ROUND_SHAPES
             pose = None if see_through else estimate_pose(points, inst.mask, camera.position[:2] if round_shape else None)
+            placed_on_table = pose is None
             if pose is None:
                 xy = silhouette_position(camera, inst.mask)
                 x, y = xy if xy is not None else ray_to_table(camera, *projected_pixel(regressed[k], c.box))
                 box = tuple(float(max(b, 0.05)) / 10 for b in regressed[k][2:])
                 pose = Pose((x, y, 0.0), 0.0, box)
             if np.all(np.asarray(pose.position[:2]) >= TABLE_LO) and np.all(np.asarray(pose.position[:2]) <= TABLE_HI):
-                found.append(Detection(inst.mask, inst.score, attrs, conf, pose))
+                found.append(Detection(inst.mask, inst.score, attrs, conf, pose, dist, placed_on_table))
         return found

@@ -8,7 +8,11 @@ still unless the robot moves them, so a track not held takes a matched detection
 detection looks whole: at least ``WHOLE_SHARE`` of the largest area the track was seen with since it last
 moved, and not ``MERGED_M`` taller than the track (the arm, or the object carried over it, hides part of it
 or merges with it; such a sighting would move the object where it is not). After a release or a drop, the
-track is loose: its next sighting that is not a fragment is taken whatever it looks like. Attributes are
+track is loose: its next sighting that is not a fragment is taken whatever it looks like. A track can be
+shifted (:meth:`Tracker.shift`): its sightings are then taken that far from where perception puts them,
+until the object is released. A see-through object is placed from its silhouette as if it stood on the
+table; its sightings then move the track in x-y only, and it keeps the height the agent's own actions gave
+it (a glass bowl lowered into another stays in it, where its next sighting would put it on the table). Attributes are
 those of the track's largest sighting. Detections that match no track after the first keyframe are left
 out (the scene's objects are fixed when the instruction is given), and so are the first keyframe's
 fragments of under ``MIN_NEW_PIXELS`` pixels.
@@ -16,7 +20,7 @@ fragments of under ``MIN_NEW_PIXELS`` pixels.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -41,6 +45,23 @@ class Track:
     area: int
     seen: bool = True
     whole_area: int = 0  # the largest area seen since the object last moved (0: loose, take any sighting)
+    probabilities: dict[str, dict[str, float]] = field(default_factory=dict)  # of the attributes' sighting
+    offset: tuple[float, float] = (0.0, 0.0)  # x-y added to its sightings (see Tracker.shift)
+
+
+def _moved(pose: Pose, delta) -> Pose:
+    if not np.any(delta):
+        return pose
+    x, y, z = pose.position
+    return Pose((float(x + delta[0]), float(y + delta[1]), z), pose.yaw, pose.size)
+
+
+def _kept_height(detection: Detection, pose: Pose) -> Pose:
+    """The detection's pose, at ``pose``'s height where the detection's is not measured (see-through)."""
+    if not detection.see_through:
+        return detection.pose
+    x, y, _ = detection.pose.position
+    return Pose((x, y, pose.position[2]), detection.pose.yaw, detection.pose.size)
 
 
 class Tracker:
@@ -59,9 +80,20 @@ class Tracker:
         """The gripper took ``index`` (None: released; what it held is loose)."""
         if self.held is not None and self.held != index and self.held < len(self.tracks):
             self.tracks[self.held].whole_area = 0
+            self.tracks[self.held].offset = (0.0, 0.0)
         self.held = index
         known = index is not None and index < len(self.tracks)
         self._grip = np.asarray(self.tracks[index].pose.position) - np.asarray(eef) if known else None
+
+    def shift(self, index: int, offset: tuple[float, float]) -> None:
+        """The sightings of ``index`` are taken ``offset`` (x, y) away from where perception places them (the
+        controller found no object there); the offset holds until the object is released. A see-through object is placed from its silhouette as if it stood on the
+table; its sightings then move the track in x-y only, and it keeps the height the agent's own actions gave
+it (a glass bowl lowered into another stays in it, where its next sighting would put it on the table)."""
+        track = self.tracks[index]
+        delta = np.subtract(offset, track.offset)
+        track.offset = (float(offset[0]), float(offset[1]))
+        track.pose = _moved(track.pose, delta)
 
     def carried_over(self, xy: tuple[float, float], eef: tuple[float, float, float]) -> None:
         """A move with the held object over an estimated position succeeded: the controller puts the carried
@@ -97,8 +129,8 @@ class Tracker:
         if not self.tracks:
             whole = [d for d in detections if d.mask.sum() >= MIN_NEW_PIXELS]
             ordered = sorted(whole, key=lambda d: (round(d.pose.position[1], 3), d.pose.position[0]))
-            self.tracks = [Track(i, d.pose, dict(d.attributes), int(d.mask.sum()), whole_area=int(d.mask.sum()))
-                           for i, d in enumerate(ordered)]
+            self.tracks = [Track(i, d.pose, dict(d.attributes), int(d.mask.sum()), whole_area=int(d.mask.sum()),
+                                 probabilities=dict(d.probabilities)) for i, d in enumerate(ordered)]
             return self.tracks
         cost = np.full((len(self.tracks), max(1, len(detections))), 1e3)
         for i, track in enumerate(self.tracks):
@@ -114,10 +146,11 @@ class Tracker:
                     track, d = self.tracks[i], detections[j]
                     track.seen = True
                     if self._whole(track, d):
-                        track.pose = d.pose
+                        track.pose = _moved(_kept_height(d, track.pose), track.offset)
                         track.whole_area = max(track.whole_area, int(d.mask.sum()))
                     if d.mask.sum() > track.area:
                         track.attributes, track.area = dict(d.attributes), int(d.mask.sum())
+                        track.probabilities = dict(d.probabilities)
         for i, track in enumerate(self.tracks):
             if i not in matched:
                 track.seen = False
