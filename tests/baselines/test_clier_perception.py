@@ -314,6 +314,146 @@ def test_objects_not_held_rest_on_what_is_under_them(small_dataset):
     assert not _stacked(0.0, 0.1, 0.0, 0.2)  # side by side on the table
 
 
+def test_the_held_object_is_never_under_the_gripper(small_dataset, sim, perception):
+    """``gripper_over`` as the simulator's flag: the grip site over the perceived footprint and above its top;
+    never for the held object (the grip site is between the fingers, inside it, whatever height it was
+    perceived with). A planner trained on the state track lowered again and again when it was set."""
+    from shopvrb2.evaluator.protocol import primitive
+    from shopvrb2.records import PrimitiveResult
+
+    scene, observation = _first_frame(sim, load_episodes(small_dataset, "train")[0])
+    view = VisionScene(episode_info(scene, "vision", 0, Budgets()), perception, ())
+    states = view.states(observation)
+    lo, hi = np.asarray(states[0].aabb_min), np.asarray(states[0].aabb_max)
+    centre = (lo + hi) / 2
+
+    def at(z, action=None, result=None):
+        robot = observation.robot.model_copy(update={"eef_position": (float(centre[0]), float(centre[1]), z)})
+        return observation.model_copy(update={"robot": robot, "last_action": action, "result": result})
+
+    assert view.states(at(float(hi[2]) + 0.05))[0].gripper_over
+    assert not view.states(at(float(hi[2]) - 0.01))[0].gripper_over  # inside its box: not over it
+    view.states(at(float(hi[2]) + 0.05, primitive("approach", estimate=view.estimate(0)), PrimitiveResult(success=True)))
+    held = view.states(at(float(hi[2]) + 0.05, primitive("close_gripper"), PrimitiveResult(success=True)))[0]
+    assert held.in_gripper and not held.gripper_over
+
+
+def test_a_component_a_depth_step_cuts_is_split_in_two():
+    """Two objects the network's grouping joined (a can seen against the tray behind it): where a depth
+    step of more than STEP_M runs through a component and leaves two parts of SPLIT_PIXELS or more, they
+    become two instances; a step around a small part (a handle, a rim) leaves the component whole."""
+    from shopvrb2.baselines.clier.perception.segmentation import SPLIT_PIXELS, STEP_M, split_at_depth_steps
+
+    h, w = 20, 30
+    v, u = np.indices((h, w), dtype=np.float32)
+    points = np.stack([0.5 + 0.0 * u, 0.005 * u, 0.005 * v], -1)  # a flat front 5 mm per pixel
+    labels = np.zeros((h, w), np.int32)
+    labels[2:18, 2:28] = 1
+    behind = (u >= 15)
+    points[behind, 0] += STEP_M + 0.05  # the right half lies beyond a step
+    split = split_at_depth_steps(labels, points)
+    assert set(np.unique(split[labels == 1])) == {1, 2}
+    assert (split[2:18, 2:14] == 1).all() and (split[2:18, 16:28] == 2).all()
+    assert (split[labels == 0] == 0).all()
+    points[behind, 0] -= STEP_M + 0.05
+    small = (u >= 24) & (v < 6)  # a part of (4 x 4 =) 16 pixels inside the component
+    assert (small & (labels == 1)).sum() < SPLIT_PIXELS
+    points[small, 0] += STEP_M + 0.05
+    assert (split_at_depth_steps(labels, points)[labels == 1] == 1).all()
+
+
+def test_a_filter_the_perceived_attributes_miss_takes_the_likeliest_object(small_dataset, sim, perception):
+    """A program whose colour filter selects none of the perceived objects runs once that colour is given to
+    the object the attribute head found likeliest to have it (at least RELABEL_MIN_P); the agent keeps the
+    relabel and counts it; with no object likely enough the program still fails."""
+    from shopvrb2.baselines.clier.graph import SceneGraph
+    from shopvrb2.baselines.clier.vision import RELABEL_MIN_P
+    from shopvrb2.programs import Status, nodes_from_strings
+
+    scene, observation = _first_frame(sim, load_episodes(small_dataset, "train")[0])
+    view = VisionScene(episode_info(scene, "vision", 0, Budgets()), perception, ())
+    graph = SceneGraph(view.objects) if view.states(observation) else None
+    perceived = {o.colour for o in view.objects}
+    p, index, colour = max((q, i, c) for i, d in view.probabilities.items() for c, q in d["colour"].items()
+                           if c not in perceived)
+    assert p >= RELABEL_MIN_P
+    program = nodes_from_strings(["scene", f"filter_colour[{colour}]", "pick_up"])
+    assert graph.run(program).status == Status.FAILURE
+    assert view.relabelled(program, graph.executor_graph()) == [(index, "colour", colour)]
+    unlikely = min((max(d["colour"][c] for d in view.probabilities.values()), c) for c in perception.labels["colour"])
+    if unlikely[0] < RELABEL_MIN_P:
+        assert view.relabelled(nodes_from_strings(["scene", f"filter_colour[{unlikely[1]}]", "pick_up"]),
+                               graph.executor_graph()) == []
+    agent = ClierAgent(SHIPPED)
+    agent.reset(episode_info(scene, "vision", 0, Budgets()))
+    agent.program = program
+    action = agent.act(observation)
+    assert action.kind == "primitive" and agent.stats["relabel"] == 1
+    assert next(o for o in agent.graph.objects if o.index == index).colour == colour
+
+
+def test_an_estimate_with_no_object_there_is_searched_nearer_the_camera(small_dataset, sim, perception):
+    """A move answered ``bad_target`` shifts the sightings of an object perceived as glass NOT_THERE_STEPS
+    nearer the camera along the line of sight (a wine glass whose stem the segmentation missed is placed
+    too far), step by step, counted as retries; an opaque object stays where its depth puts it."""
+    from shopvrb2.baselines.clier.vision import NOT_THERE_STEPS
+    from shopvrb2.evaluator.protocol import primitive
+    from shopvrb2.records import PrimitiveResult
+
+    for scene in load_episodes(small_dataset, "train"):
+        scene, observation = _first_frame(sim, scene)
+        view = VisionScene(episode_info(scene, "vision", 0, Budgets()), perception, ())
+        view.states(observation)
+        glass = next((o.index for o in view.objects if o.material == "glass"), None)
+        opaque = next((o.index for o in view.objects if o.material != "glass"), None)
+        if glass is not None and opaque is not None:
+            break
+    assert glass is not None and opaque is not None
+    camera = np.asarray(scene.camera.position[:2])
+
+    def not_there(index):
+        sent = view.estimate(index)
+        view.states(observation.model_copy(update={"last_action": primitive("move", estimate=sent),
+                                                   "result": PrimitiveResult(success=False, reason="bad_target")}))
+        return np.asarray(sent.position[:2]), np.asarray(view.estimate(index).position[:2])
+
+    first, shifted = not_there(glass)
+    assert np.linalg.norm(shifted - first) == pytest.approx(NOT_THERE_STEPS[0], abs=2e-3)
+    assert np.linalg.norm(shifted - camera) < np.linalg.norm(first - camera)  # nearer the camera, on its line
+    (ax, ay), (bx, by) = first - camera, shifted - camera
+    assert abs(ax * by - ay * bx) / np.linalg.norm(first - camera) < 2e-3
+    _, again = not_there(glass)
+    assert np.linalg.norm(again - first) == pytest.approx(NOT_THERE_STEPS[1], abs=2e-3)
+    assert view.retries == 2
+    before, after = not_there(opaque)
+    assert np.allclose(before, after) and view.retries == 2
+
+
+def test_a_see_through_sighting_moves_its_track_in_x_y_only(small_dataset, sim, perception):
+    """A see-through detection is placed as if on the table; the track keeps the height the agent's actions
+    gave it (a glass bowl lowered into another) and takes the sighting's x-y; a measured sighting moves it
+    in height too."""
+    from dataclasses import replace
+
+    from shopvrb2.baselines.clier.perception.pose import Pose
+    from shopvrb2.baselines.clier.perception.tracking import Tracker
+
+    scene, observation = _first_frame(sim, load_episodes(small_dataset, "train")[0])
+    found = perception.frame(scene.camera, observation.rgb, observation.depth)
+    tracker = Tracker()
+    eef = observation.robot.eef_position
+    track = max(tracker.update(found, eef), key=lambda t: t.area)
+    detection = next(d for d in found if int(d.mask.sum()) == track.area)
+    x, y, _ = track.pose.position
+    track.pose = Pose((x, y, 0.04), track.pose.yaw, track.pose.size)  # lowered onto something
+    others = [d for d in found if d is not detection]
+    seen = replace(detection, see_through=True, pose=Pose((x + 0.01, y, 0.0), detection.pose.yaw, detection.pose.size))
+    moved = tracker.update([*others, seen], eef)[track.index].pose.position
+    assert moved == pytest.approx((x + 0.01, y, 0.04))
+    measured = replace(seen, see_through=False)
+    assert tracker.update([*others, measured], eef)[track.index].pose.position[2] == 0.0
+
+
 # --- YCB-VRB: its own heads, chosen by the episode's dataset ---------------------------------------------
 
 YCB_RECALL_FLOOR, YCB_NAME_FLOOR = 0.75, 0.8  # floors that catch a broken module (figures: docs/baselines.md)
