@@ -53,6 +53,7 @@ from shopvrb2.records import EpisodeInfo, ObjectState, Observation, TargetEstima
 from shopvrb2.sim.simulation import support_height
 
 ON_TABLE_M, CONTACT_M = 0.012, 0.015
+WITHIN_AREA = 1.5  # see VisionScene._holder
 #: a round object's yaw turn (sent as 0: its pose from one view has none) per grasp that dropped it
 RETRY_TURN = np.pi / 2
 #: (along the line of sight, across it) in m, for the approaches after the 1st, 2nd, ... missed grasp of an object
@@ -107,6 +108,7 @@ class VisionScene:
         self.not_there: dict[int, int] = {}  # moves or approaches to it that found no object there, per object
         self.drops: dict[int, int] = {}  # grasps that let the object drop, per object
         self.retries = 0  # estimates sent shifted by RETRY_OFFSETS
+        self.within: dict[int, int] = {}  # object → the one it stands in though level with it (_holder)
         self.probabilities: dict[int, dict[str, dict[str, float]]] = {}  # per object: the attribute head's
 
     # --- what is seen ----------------------------------------------------------------------------
@@ -242,7 +244,9 @@ class VisionScene:
         """Objects not held rest on something: a perceived bottom above the highest perceived top under its
         footprint (the table's 0 where none is) goes down to it (the lowest points seen of a tall object can
         lie above its base, which the grasp height is planned from), unless it lies inside another's height
-        (a container's box is not its floor; see :func:`_stacked`)."""
+        (a container's box is not its floor; see :func:`_stacked`). One that stands in a larger object though
+        level with its bottom (:meth:`_holder`) is raised ``ON_TABLE_M`` above that bottom, off the table, and
+        touches it."""
         boxes = [p.aabb for p in poses]
         out = []
         for i, pose in enumerate(poses):
@@ -253,7 +257,35 @@ class VisionScene:
             if i != self.tracker.held and pose.position[2] > support and not inside:
                 pose = Pose((pose.position[0], pose.position[1], support), pose.yaw, pose.size)
             out.append(pose)
+        self.within = {}
+        for i, pose in enumerate(out):
+            j = self._holder(out, i)
+            if j is not None:
+                self.within[i] = j
+                z = max(pose.position[2], out[j].position[2] + ON_TABLE_M)
+                out[i] = Pose((pose.position[0], pose.position[1], z), pose.yaw, pose.size)
         return out
+
+    def _holder(self, poses: list[Pose], i: int) -> int | None:
+        """The object ``i`` stands in or on though its bottom is level with that object's (a bowl in a baking
+        tray, whose floor is below its rim: neither on its top nor inside its height): one with a footprint
+        ``WITHIN_AREA`` times larger whose own footprint (turned by its yaw) holds ``i``'s centre and whose
+        top is above ``i``'s bottom; two objects standing on the table cannot be so."""
+        held = self.tracker.held
+        if i == held:
+            return None
+        pose = poses[i]
+        for j, other in enumerate(poses):
+            if j in (i, held) or other.size[0] * other.size[1] < WITHIN_AREA * pose.size[0] * pose.size[1]:
+                continue
+            c, s = np.cos(other.yaw), np.sin(other.yaw)
+            dx, dy = pose.position[0] - other.position[0], pose.position[1] - other.position[1]
+            along, across = c * dx + s * dy, -s * dx + c * dy
+            top = other.position[2] + other.size[2]
+            if (abs(along) <= other.size[0] / 2 and abs(across) <= other.size[1] / 2
+                    and other.position[2] - CONTACT_M <= pose.position[2] < top):
+                return j
+        return None
 
     def _target_of(self, estimate: TargetEstimate | None) -> int | None:
         if estimate is None or not self.poses:
@@ -284,6 +316,8 @@ class VisionScene:
                 touching.append(-1)
             for j, (lo_j, hi_j) in enumerate(boxes):
                 if j != i and _overlap(boxes[i], boxes[j]) and _stacked(lo[2], hi[2], lo_j[2], hi_j[2]):
+                    touching.append(j)
+                if self.within.get(i) == j or self.within.get(j) == i:
                     touching.append(j)
             w, z = np.cos(pose.yaw / 2), np.sin(pose.yaw / 2)
             out.append(ObjectState(index=i, position=pose.position, orientation=(float(w), 0.0, 0.0, float(z)),

@@ -454,6 +454,49 @@ def test_a_see_through_sighting_moves_its_track_in_x_y_only(small_dataset, sim, 
     assert tracker.update([*others, measured], eef)[track.index].pose.position[2] == 0.0
 
 
+def test_an_object_in_a_tray_stands_in_it(small_dataset):
+    """A bowl whose centre lies in a baking tray's footprint, its bottom level with the tray's (the tray's
+    floor is below its rim), stands in the tray: raised off the table, touching it; a can beside a turned
+    board, inside the board's world box but not its own footprint, stays on the table."""
+    from shopvrb2.baselines.clier.perception.pose import Pose
+    from shopvrb2.baselines.clier.vision import ON_TABLE_M
+
+    scene = load_episodes(small_dataset, "train")[0]
+    view = VisionScene(episode_info(_sent(scene), "vision", 0, Budgets()), None, ())
+    tray = Pose((0.55, -0.12, 0.0), 0.0, (0.3, 0.2, 0.03))
+    bowl = Pose((0.56, -0.13, 0.0), 0.0, (0.12, 0.12, 0.075))
+    board = Pose((0.4, 0.2, 0.0), np.pi / 4, (0.3, 0.06, 0.02))
+    can = Pose((0.4 + 0.08, 0.2 - 0.08, 0.0), 0.0, (0.05, 0.05, 0.12))  # beside the board's long side
+    rested = view._resting([tray, bowl, board, can])
+    assert view.within == {1: 0}
+    assert rested[1].position[2] == pytest.approx(ON_TABLE_M) and rested[3].position[2] == 0.0
+
+
+def test_a_sighting_that_grows_a_little_at_a_time_is_still_merged(small_dataset, sim, perception):
+    """The merged test compares a sighting's height with the track's when it was first taken since it last
+    moved: sightings each under MERGED_M taller than the last cannot grow a tray under a bowl set on it."""
+    from dataclasses import replace
+
+    from shopvrb2.baselines.clier.perception.pose import Pose
+    from shopvrb2.baselines.clier.perception.tracking import MERGED_M, Tracker
+
+    scene, observation = _first_frame(sim, load_episodes(small_dataset, "train")[0])
+    found = perception.frame(scene.camera, observation.rgb, observation.depth)
+    tracker = Tracker()
+    eef = observation.robot.eef_position
+    track = max(tracker.update(found, eef), key=lambda t: t.area)
+    detection = next(d for d in found if int(d.mask.sum()) == track.area)
+    others = [d for d in found if d is not detection]
+    height = detection.pose.size[2]
+
+    def taller(dz):
+        p = detection.pose
+        return replace(detection, pose=Pose(p.position, p.yaw, (p.size[0], p.size[1], height + dz)))
+
+    assert tracker.update([*others, taller(0.8 * MERGED_M)], eef)[track.index].pose.size[2] == pytest.approx(height + 0.8 * MERGED_M)
+    assert tracker.update([*others, taller(1.6 * MERGED_M)], eef)[track.index].pose.size[2] == pytest.approx(height + 0.8 * MERGED_M)
+
+
 # --- YCB-VRB: its own heads, chosen by the episode's dataset ---------------------------------------------
 
 YCB_RECALL_FLOOR, YCB_NAME_FLOOR = 0.75, 0.8  # floors that catch a broken module (figures: docs/baselines.md)

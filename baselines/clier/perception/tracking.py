@@ -6,8 +6,9 @@ site plus its offset at the grasp, matched or not (seen through the fingers and 
 worse than that); a track without a match (hidden by the arm) keeps its last pose. Objects stand
 still unless the robot moves them, so a track not held takes a matched detection's pose only when the
 detection looks whole: at least ``WHOLE_SHARE`` of the largest area the track was seen with since it last
-moved, and not ``MERGED_M`` taller than the track (the arm, or the object carried over it, hides part of it
-or merges with it; such a sighting would move the object where it is not). After a release or a drop, the
+moved, and not ``MERGED_M`` taller than the track was when first taken since it last moved (the arm, or the
+object carried over it, hides part of it or merges with it; such a sighting would move the object where it
+is not; against the last sighting's height instead, a bowl set on a tray grew the tray 3 cm at a time). After a release or a drop, the
 track is loose: its next sighting that is not a fragment is taken whatever it looks like. A track can be
 shifted (:meth:`Tracker.shift`): its sightings are then taken that far from where perception puts them,
 until the object is released. A see-through object is placed from its silhouette as if it stood on the
@@ -47,6 +48,7 @@ class Track:
     whole_area: int = 0  # the largest area seen since the object last moved (0: loose, take any sighting)
     probabilities: dict[str, dict[str, float]] = field(default_factory=dict)  # of the attributes' sighting
     offset: tuple[float, float] = (0.0, 0.0)  # x-y added to its sightings (see Tracker.shift)
+    whole_height: float = 0.0  # its height when first taken since it last moved (the merged test's reference)
 
 
 def _moved(pose: Pose, delta) -> Pose:
@@ -120,7 +122,7 @@ it (a glass bowl lowered into another stays in it, where its next sighting would
             return self._grip is None
         if track.whole_area == 0:  # loose: any sighting but a fragment
             return int(detection.mask.sum()) >= MIN_NEW_PIXELS
-        merged = detection.pose.size[2] > track.pose.size[2] + MERGED_M
+        merged = detection.pose.size[2] > track.whole_height + MERGED_M
         return int(detection.mask.sum()) >= WHOLE_SHARE * track.whole_area and not merged
 
     def update(self, detections: list[Detection], eef: tuple[float, float, float]) -> list[Track]:
@@ -130,7 +132,8 @@ it (a glass bowl lowered into another stays in it, where its next sighting would
             whole = [d for d in detections if d.mask.sum() >= MIN_NEW_PIXELS]
             ordered = sorted(whole, key=lambda d: (round(d.pose.position[1], 3), d.pose.position[0]))
             self.tracks = [Track(i, d.pose, dict(d.attributes), int(d.mask.sum()), whole_area=int(d.mask.sum()),
-                                 probabilities=dict(d.probabilities)) for i, d in enumerate(ordered)]
+                                 probabilities=dict(d.probabilities), whole_height=float(d.pose.size[2]))
+                           for i, d in enumerate(ordered)]
             return self.tracks
         cost = np.full((len(self.tracks), max(1, len(detections))), 1e3)
         for i, track in enumerate(self.tracks):
@@ -146,6 +149,8 @@ it (a glass bowl lowered into another stays in it, where its next sighting would
                     track, d = self.tracks[i], detections[j]
                     track.seen = True
                     if self._whole(track, d):
+                        if track.whole_area == 0:  # loose: this sighting is the new reference
+                            track.whole_height = float(d.pose.size[2])
                         track.pose = _moved(_kept_height(d, track.pose), track.offset)
                         track.whole_area = max(track.whole_area, int(d.mask.sum()))
                     if d.mask.sum() > track.area:
