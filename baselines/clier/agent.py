@@ -14,7 +14,10 @@ transformer. The run's metadata records the grants, and such runs are never rank
 On the vision track the scene graph comes from perception (:mod:`shopvrb2.baselines.clier.vision`:
 segmentation, attributes, pose, tracking) and targets leave as ``TargetEstimate``s; ``--gt pose`` (the
 ``poses`` grant) replaces the perceived poses and ``--gt attributes`` (the ``attributes`` grant) the
-attribute head, each alone or with the others.
+attribute head, each alone or with the others. Where the program fails on the perceived attributes (a filter
+selects none of the perceived objects), the vision scene's relabels are tried (``stats["relabel"]``); the
+estimates it sends shifted after a missed grasp, a drop or a ``bad_target`` are ``stats["retry_offset"]``.
+Neither changes the planner's choice of primitive or target.
 """
 
 from __future__ import annotations
