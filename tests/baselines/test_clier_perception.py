@@ -497,6 +497,30 @@ def test_a_sighting_that_grows_a_little_at_a_time_is_still_merged(small_dataset,
     assert tracker.update([*others, taller(1.6 * MERGED_M)], eef)[track.index].pose.size[2] == pytest.approx(height + 0.8 * MERGED_M)
 
 
+def test_a_small_detection_the_heads_are_unsure_of_is_no_object(small_dataset, sim, perception):
+    """At the first keyframe a detection under UNSURE_PIXELS whose attributes average under
+    UNSURE_CONFIDENCE is a fragment and gets no track; the same detection named confidently is an object."""
+    from dataclasses import replace
+
+    from shopvrb2.baselines.clier.perception.tracking import UNSURE_CONFIDENCE, UNSURE_PIXELS, Tracker
+
+    scene, observation = _first_frame(sim, load_episodes(small_dataset, "train")[0])
+    found = perception.frame(scene.camera, observation.rgb, observation.depth)
+    eef = observation.robot.eef_position
+    seen = len(Tracker().update(found, eef))
+    small = next(d for d in found if 80 <= int(d.mask.sum()) < UNSURE_PIXELS or int(d.mask.sum()) >= UNSURE_PIXELS)
+    mask = small.mask.copy()
+    if int(mask.sum()) >= UNSURE_PIXELS:  # cut it down to a fragment's size
+        keep = np.flatnonzero(mask.ravel())[:UNSURE_PIXELS // 2]
+        mask = np.zeros_like(mask)
+        mask.ravel()[keep] = True
+    fragment = replace(small, mask=mask, confidence={k: UNSURE_CONFIDENCE - 0.2 for k in small.confidence})
+    sure = replace(fragment, confidence={k: 0.99 for k in small.confidence})
+    others = [d for d in found if d is not small]
+    assert len(Tracker().update([*others, fragment], eef)) == seen - 1
+    assert len(Tracker().update([*others, sure], eef)) == seen
+
+
 # --- YCB-VRB: its own heads, chosen by the episode's dataset ---------------------------------------------
 
 YCB_RECALL_FLOOR, YCB_NAME_FLOOR = 0.75, 0.8  # floors that catch a broken module (figures: docs/baselines.md)
