@@ -1,16 +1,16 @@
 """CLIER's scene graph on the vision track: perceived objects as the state-track records the reasoning uses.
 
-Each keyframe, :class:`VisionScene` turns perception (or, under the ``poses`` / ``attributes`` grants,
-the ground truth they open) into ``VisibleObject``s (fixed at the first keyframe) and ``ObjectState``s, so
-that the program executor and the planner run unchanged. What the state track reports as flags comes
-from the agent's own action history and geometry: ``approached`` after a successful approach, held after
-a successful close, ``raised`` after a lift, ``gripper_over`` from the grip site above the perceived
-box (over its footprint and higher than its top, as the simulator's flag; never for the held object, whose
-grip site is between the fingers, inside it, however its perceived height errs), contacts from the perceived boxes (one on the other, or one's bottom inside the other's
-height: a container); after a successful lower the held object's bottom is at its support's top; after a
-move over an object with one held, the held object is where the controller puts it (its origin over the
-target's estimate). Measurements attach to the held object's track. Targets leave as
-``TargetEstimate``s of the tracked pose.
+Each keyframe, :class:`VisionScene` turns perception (or, under the ``poses`` / ``attributes`` grants, the
+ground truth they open) into ``VisibleObject``s (fixed at the first keyframe) and ``ObjectState``s, so that
+the program executor and the planner run unchanged. What the state track reports as flags comes from the
+agent's own action history and geometry: ``approached`` after a successful approach, held after a successful
+close, ``raised`` after a lift, ``gripper_over`` from the grip site above the perceived box (over its
+footprint and higher than its top, as the simulator's flag; never for the held object, whose grip site is
+between the fingers, inside it, however its perceived height errs), contacts from the perceived boxes (one on
+the other, or one's bottom inside the other's height: a container); after a successful lower the held object's
+bottom is at its support's top; after a move over an object with one held, the held object is where the
+controller puts it (its origin over the target's estimate). Measurements attach to the held object's track.
+Targets leave as ``TargetEstimate``s of the tracked pose.
 
 A grasp that closes on nothing (``grasp_missed``) says the estimate of that object is off: the perceived
 pose is the same from the same view, so an approach to it again would repeat the miss. The next approaches
@@ -21,12 +21,12 @@ whose side its round pose does not know) is approached next with its yaw turned 
 drop, so the controller picks other grip points around it. The planner's choice of primitive and target
 is untouched; ``retries`` counts the estimates sent shifted.
 
-A move or approach answered ``bad_target`` (no object's footprint holds the estimate) says the object is
-not where it was perceived. The outliers are see-through objects whose stem and foot the segmentation
-missed: the silhouette's bottom edge is then the bowl of a wine glass, and the object is placed 9-16 cm
-too far along the line of sight (18 of 141 glass detections on the first keyframes of 100 test scenes, all
-of them too far, none across). The sightings of an object perceived as glass are then taken ``NOT_THERE_STEPS`` nearer the camera
-in turn (each counted in ``retries``), until it is released; the first step is the outliers' typical error.
+A move or approach answered ``bad_target`` (no object's footprint holds the estimate) says the object is not
+where it was perceived. The outliers are see-through objects whose stem and foot the segmentation missed: the
+silhouette's bottom edge is then the bowl of a wine glass, and the object is placed 9-16 cm too far along the
+line of sight (18 of 141 glass detections on the first keyframes of 100 test scenes, all of them too far, none
+across). The sightings of an object perceived as glass are then taken ``NOT_THERE_STEPS`` nearer the camera in
+turn (each counted in ``retries``), until it is released; the first step is the outliers' typical error.
 
 The program names objects the instruction says are there. Where a filter of it selects none of the
 perceived objects (a colour, material or name the attribute head got wrong: a yellow plastic thermos seen
@@ -56,7 +56,6 @@ ON_TABLE_M, CONTACT_M = 0.012, 0.015
 WITHIN_AREA = 1.5  # see VisionScene._holder
 #: a round object's yaw turn (sent as 0: its pose from one view has none) per grasp that dropped it
 RETRY_TURN = np.pi / 2
-#: (along the line of sight, across it) in m, for the approaches after the 1st, 2nd, ... missed grasp of an object
 #: metres nearer the camera along the line of sight, for the estimates after the 1st, 2nd, ... move or
 #: approach that found no object where the estimate put one
 NOT_THERE_STEPS = (0.12, 0.09, 0.15, 0.06, 0.03, 0.0)
@@ -65,6 +64,7 @@ RELABELLED = {"filter_colour": "colour", "filter_material": "material", "filter_
 #: the least probability the attribute head gave the filter's value for a relabel to take it; at most this
 #: many relabels per program
 RELABEL_MIN_P, MAX_RELABELS = 0.01, 3
+#: (along the line of sight, across it) in m, for the approaches after the 1st, 2nd, ... missed grasp of an object
 RETRY_OFFSETS = ((0.015, 0.0), (-0.015, 0.0), (0.0, 0.015), (0.0, -0.015), (0.03, 0.0), (-0.03, 0.0),
                  (0.0, 0.03), (0.0, -0.03))
 

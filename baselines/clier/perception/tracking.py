@@ -8,12 +8,13 @@ still unless the robot moves them, so a track not held takes a matched detection
 detection looks whole: at least ``WHOLE_SHARE`` of the largest area the track was seen with since it last
 moved, and not ``MERGED_M`` taller than the track was when first taken since it last moved (the arm, or the
 object carried over it, hides part of it or merges with it; such a sighting would move the object where it
-is not; against the last sighting's height instead, a bowl set on a tray grew the tray 3 cm at a time). After a release or a drop, the
-track is loose: its next sighting that is not a fragment is taken whatever it looks like. A track can be
-shifted (:meth:`Tracker.shift`): its sightings are then taken that far from where perception puts them,
-until the object is released. A see-through object is placed from its silhouette as if it stood on the
-table; its sightings then move the track in x-y only, and it keeps the height the agent's own actions gave
-it (a glass bowl lowered into another stays in it, where its next sighting would put it on the table). Attributes are
+is not; against the last sighting's height instead, a bowl set on a tray grew the tray 3 cm at a time).
+After a release or a drop, the track is loose: its next sighting that is not a fragment is taken whatever it
+looks like. A track can be shifted (:meth:`Tracker.shift`): its sightings are then taken that far from where
+perception puts them, until the object is released. A see-through object is placed from its silhouette as
+if it stood on the table; its sightings then move the track in x-y only, and it keeps the height the agent's
+own actions gave it (a glass bowl lowered into another stays in it, where its next sighting would put it on
+the table). Attributes are
 those of the track's largest sighting. Detections that match no track after the first keyframe are left
 out (the scene's objects are fixed when the instruction is given), and so are the first keyframe's
 fragments of under ``MIN_NEW_PIXELS`` pixels, or under ``UNSURE_PIXELS`` with attributes the head is
@@ -102,9 +103,7 @@ class Tracker:
 
     def shift(self, index: int, offset: tuple[float, float]) -> None:
         """The sightings of ``index`` are taken ``offset`` (x, y) away from where perception places them (the
-        controller found no object there); the offset holds until the object is released. A see-through object is placed from its silhouette as if it stood on the
-table; its sightings then move the track in x-y only, and it keeps the height the agent's own actions gave
-it (a glass bowl lowered into another stays in it, where its next sighting would put it on the table)."""
+        controller found no object there); the offset holds until the object is released."""
         track = self.tracks[index]
         delta = np.subtract(offset, track.offset)
         track.offset = (float(offset[0]), float(offset[1]))
