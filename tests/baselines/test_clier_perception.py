@@ -429,13 +429,9 @@ def test_an_estimate_with_no_object_there_is_searched_nearer_the_camera(small_da
     assert np.allclose(before, after) and view.retries == 2
 
 
-def test_a_see_through_sighting_moves_its_track_in_x_y_only(small_dataset, sim, perception):
-    """A see-through detection is placed as if on the table; the track keeps the height the agent's actions
-    gave it (a glass bowl lowered into another) and takes the sighting's x-y; a measured sighting moves it
-    in height too."""
-    from dataclasses import replace
-
-    from shopvrb2.baselines.clier.perception.pose import Pose
+def _tracked_largest(small_dataset, sim, perception):
+    """A tracker after the first keyframe of a train scene, its largest track, that track's detection, all the
+    detections and the grip site."""
     from shopvrb2.baselines.clier.perception.tracking import Tracker
 
     scene, observation = _first_frame(sim, load_episodes(small_dataset, "train")[0])
@@ -443,7 +439,18 @@ def test_a_see_through_sighting_moves_its_track_in_x_y_only(small_dataset, sim, 
     tracker = Tracker()
     eef = observation.robot.eef_position
     track = max(tracker.update(found, eef), key=lambda t: t.area)
-    detection = next(d for d in found if int(d.mask.sum()) == track.area)
+    return tracker, track, next(d for d in found if int(d.mask.sum()) == track.area), found, eef
+
+
+def test_a_see_through_sighting_moves_its_track_in_x_y_only(small_dataset, sim, perception):
+    """A see-through detection is placed as if on the table; the track keeps the height the agent's actions
+    gave it (a glass bowl lowered into another) and takes the sighting's x-y; a measured sighting moves it
+    in height too."""
+    from dataclasses import replace
+
+    from shopvrb2.baselines.clier.perception.pose import Pose
+
+    tracker, track, detection, found, eef = _tracked_largest(small_dataset, sim, perception)
     x, y, _ = track.pose.position
     track.pose = Pose((x, y, 0.04), track.pose.yaw, track.pose.size)  # lowered onto something
     others = [d for d in found if d is not detection]
@@ -478,14 +485,9 @@ def test_a_sighting_that_grows_a_little_at_a_time_is_still_merged(small_dataset,
     from dataclasses import replace
 
     from shopvrb2.baselines.clier.perception.pose import Pose
-    from shopvrb2.baselines.clier.perception.tracking import MERGED_M, Tracker
+    from shopvrb2.baselines.clier.perception.tracking import MERGED_M
 
-    scene, observation = _first_frame(sim, load_episodes(small_dataset, "train")[0])
-    found = perception.frame(scene.camera, observation.rgb, observation.depth)
-    tracker = Tracker()
-    eef = observation.robot.eef_position
-    track = max(tracker.update(found, eef), key=lambda t: t.area)
-    detection = next(d for d in found if int(d.mask.sum()) == track.area)
+    tracker, track, detection, found, eef = _tracked_largest(small_dataset, sim, perception)
     others = [d for d in found if d is not detection]
     height = detection.pose.size[2]
 
