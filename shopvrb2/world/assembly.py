@@ -143,8 +143,8 @@ def _fingertip_contacts(spec: mujoco.MjSpec) -> None:
     object geom (a box pad met a box wall in up to 4, and the finger's own mesh touched beside the pad),
     so a squeeze closes against exactly the object's contact spring (docs/robot.md). The pad's faces are
     crowned along the finger (radius ``PAD_CROWN``), so on a sloping wall both pads touch near their
-    middle, not at opposite edges (a couple that tilted the vessel). The finger meshes still collide with
-    the table (bit 2 of its contype)."""
+    middle, not at opposite edges (a couple that tilted the vessel), and they resist rolling and spinning
+    (``PAD_SPIN_ROLL_FRICTION``). The finger meshes still collide with the table (bit 2 of its contype)."""
     for geom in spec.geoms:
         if geom.name.endswith("_pad_collision"):
             hx, hy, hz = geom.size
