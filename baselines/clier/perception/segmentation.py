@@ -11,6 +11,7 @@ the instance sees through to the table (glass), trimmed to pixels standing above
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import cv2
@@ -106,6 +107,18 @@ def depth_steps(points: np.ndarray) -> np.ndarray:
     return step
 
 
+def grow(labels: np.ndarray, region: np.ndarray, steps: int | None = None) -> np.ndarray:
+    """``labels`` grown over the unlabelled pixels of ``region``, one 3x3 dilation at a time, ``steps`` times
+    or until no unlabelled pixel of it is reached."""
+    for _ in itertools.count() if steps is None else range(steps):
+        grown = cv2.dilate(labels.astype(np.uint16), np.ones((3, 3), np.uint8)).astype(np.int32)
+        reached = (labels == 0) & region & (grown > 0)
+        if not reached.any():
+            break
+        labels = np.where(reached, grown, labels)
+    return labels
+
+
 def split_at_depth_steps(labels: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Split each component that a depth step cuts into two or more parts of ``SPLIT_PIXELS`` or more."""
     step = depth_steps(points)
@@ -126,15 +139,8 @@ def split_at_depth_steps(labels: np.ndarray, points: np.ndarray) -> np.ndarray:
         for c in big[1:]:
             new[sub == c] = nxt
             nxt += 1
-        rest = comp & (new == 0)
-        while rest.any():
-            grown = cv2.dilate(new.astype(np.uint16), np.ones((3, 3), np.uint8)).astype(np.int32)
-            grown_rest = rest & (grown > 0)
-            if not grown_rest.any():
-                new[rest] = k
-                break
-            new[grown_rest] = grown[grown_rest]
-            rest = comp & (new == 0)
+        new = grow(new, comp)
+        new[comp & (new == 0)] = k  # what no part reaches (cut off by the step) stays with the first
         out[comp] = new[comp]
     return out
 
@@ -152,9 +158,7 @@ def group(logits: np.ndarray, points: np.ndarray, depth: np.ndarray) -> list[Ins
     lut = np.zeros(count, np.int32)
     lut[keep] = np.arange(1, len(keep) + 1)
     labels = lut[labels]
-    for _ in range(3):  # grow the components back over the boundary pixels
-        grown = cv2.dilate(labels.astype(np.uint16), np.ones((3, 3), np.uint8)).astype(np.int32)
-        labels = np.where((labels == 0) & is_object, grown, labels)
+    labels = grow(labels, is_object, steps=3)  # the components back over the boundary pixels
     labels = split_at_depth_steps(labels, points[SCALE // 2::SCALE, SCALE // 2::SCALE][:labels.shape[0], :labels.shape[1]])
     keep = np.arange(1, labels.max() + 1)
     h, w = depth.shape
