@@ -380,9 +380,14 @@ def approach(sim: Simulation, action: Action) -> PrimitiveResult:
     return _ok(budget.used)
 
 
-def _collided(sim: Simulation, i: int, grasp, budget: _Budget) -> PrimitiveResult:
-    """A collision on the way to a grasp: remember its heading, so the next approach of ``i`` tries another."""
+def _avoid_next_time(sim: Simulation, i: int, grasp) -> None:
+    """Remember a grasp of ``i`` that collided or missed, so the next approach of ``i`` tries another."""
     sim.collided_headings.setdefault(i, []).append(grasp.avoid_key)
+
+
+def _collided(sim: Simulation, i: int, grasp, budget: _Budget) -> PrimitiveResult:
+    """A collision on the way to a grasp: see ``_avoid_next_time``."""
+    _avoid_next_time(sim, i, grasp)
     return _fail("collision", budget.used)
 
 
@@ -396,7 +401,7 @@ def close_gripper(sim: Simulation, action: Action) -> PrimitiveResult:
     if sim.held_object() is None:
         grasp = sim.grasps.get(action.target)
         if grasp is not None:  # like a collision: the next approach of the target tries another grasp
-            sim.collided_headings.setdefault(action.target, []).append(grasp.avoid_key)
+            _avoid_next_time(sim, action.target, grasp)
         return _fail("grasp_missed", steps + 2)
     return _ok(steps + 2)
 

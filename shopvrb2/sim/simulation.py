@@ -70,7 +70,7 @@ class Simulation:
         self.scale = WristScale(scale_noise, self.rng)
         self.grasps: dict[int, object] = {}  # object index → the GraspPose of the last approach
         self.estimates: dict[int, PoseEstimate] = {}  # what move/approach plan from instead of the truth
-        self.collided_headings: dict[int, list[float]] = {}  # grasp headings whose approach collided
+        self.collided_headings: dict[int, list[float]] = {}  # per object, the avoid keys of grasps that collided or missed
 
     # -- episode ----------------------------------------------------------------------------------
 
