@@ -3,7 +3,8 @@ lengths, and the control loop's physics steps per second against raw ``mujoco.mj
 measured in the same worker: the episode's own ``mj_step`` calls are recorded (controls and step counts) and
 replayed raw from the same staged scene, so both pass through the same states.
 
-Run: ``.venv/bin/python bench/oracle_episodes.py --episodes 100 --workers 2 [--families stack] [--images]``.
+Run: ``.venv/bin/python bench/oracle_episodes.py --episodes 100 --workers 2 [--families stack] [--images]``;
+``--no-rates`` skips the replay and the raw rates (about half of the bench's time) for success figures only.
 Scenes are generated on the fly (seeded, family-conditioned, as ``shopvrb2 generate`` does); scene
 generation time is not counted in the episode seconds.
 """
@@ -41,10 +42,11 @@ class Episode:
     sim_s: float
     primitives: int
     loop_steps_per_s: float  # physics steps over the episode's wall time (reset, planning and states included)
-    replayed_steps_per_s: float  # the episode's own mj_step calls and controls, replayed raw
-    replay_exact: bool  # the replay ended in the episode's final state
-    raw_steps_per_s: float  # raw mj_step from the initial state, on the episode's physics world
-    pooled_raw_steps_per_s: float  # raw mj_step on the pooled world with the same scene staged
+    # None under --no-rates:
+    replayed_steps_per_s: float | None  # the episode's own mj_step calls and controls, replayed raw
+    replay_exact: bool | None  # the replay ended in the episode's final state
+    raw_steps_per_s: float | None  # raw mj_step from the initial state, on the episode's physics world
+    pooled_raw_steps_per_s: float | None  # raw mj_step on the pooled world with the same scene staged
 
 
 @lru_cache(maxsize=1)
@@ -123,12 +125,12 @@ def _replayed_rate(sim, scene, calls: list) -> tuple[float, bool]:
     return rate, bool(np.array_equal(final, data.qpos))
 
 
-def run_chunk(item: tuple[int, str, int, int, int, bool, str]) -> list[Episode]:
+def run_chunk(item: tuple[int, str, int, int, int, bool, str, bool]) -> list[Episode]:
     """Episodes ``start``..``start+count`` of one family (runs in a worker)."""
     from shopvrb2.generators.demonstrations import demonstrate
     from shopvrb2.generators.templates import builtin_templates
 
-    family_index, extensions, start, count, seed, images, dataset = item
+    family_index, extensions, start, count, seed, images, dataset, rates = item
     generator, sim, camera = _setup(images, dataset)
     template = builtin_templates(tuple(e for e in extensions.split(",") if e))[family_index]
     episodes = []
@@ -141,12 +143,27 @@ def run_chunk(item: tuple[int, str, int, int, int, bool, str]) -> list[Episode]:
             t0 = time.perf_counter()
             demo = demonstrate(sim, scene, seed * 1_000_003 + index, camera)
             wall = time.perf_counter() - t0
-        replayed, exact = _replayed_rate(sim, scene, recorder.calls)
-        raw, pooled = _raw_rate(sim, scene)
+        replayed, exact = _replayed_rate(sim, scene, recorder.calls) if rates else (None, None)
+        raw, pooled = _raw_rate(sim, scene) if rates else (None, None)
         episodes.append(Episode(template.family, index, demo.outcome, demo.reason, demo.success, generate_s, wall,
                                 demo.sim_seconds,
                                 demo.primitives, recorder.steps / wall, replayed, exact, raw, pooled))
     return episodes
+
+
+def _rates(episodes: list[Episode]) -> dict:
+    """The control loop against raw ``mj_step``: medians over the episodes."""
+    return {
+        "loop_vs_raw_median": round(statistics.median(e.loop_steps_per_s / e.replayed_steps_per_s for e in episodes), 3),
+        "replayed_mj_step_per_s_median": round(statistics.median(e.replayed_steps_per_s for e in episodes)),
+        "replays_exact": f"{sum(e.replay_exact for e in episodes)}/{len(episodes)}",
+        "loop_vs_raw_from_initial_state_median": round(statistics.median(
+            e.loop_steps_per_s / e.raw_steps_per_s for e in episodes), 3),
+        "raw_mj_step_per_s_median": round(statistics.median(e.raw_steps_per_s for e in episodes)),
+        "raw_pooled_world_mj_step_per_s_median": round(statistics.median(e.pooled_raw_steps_per_s for e in episodes)),
+        "scene_world_vs_pooled_step_time_median": round(statistics.median(
+            e.pooled_raw_steps_per_s / e.raw_steps_per_s for e in episodes), 3),
+    }
 
 
 def main() -> None:
@@ -160,11 +177,13 @@ def main() -> None:
     parser.add_argument("--images", action="store_true", help="render keyframes (320x240) as generate does")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--dataset", default="shop-vrb2", help="shop-vrb2 or ycb-vrb")
+    parser.add_argument("--no-rates", action="store_true", help="skip the replay and raw rates (success only)")
     parser.add_argument("--out", type=Path, default=Path("bench/results/oracle_episodes.json"))
     args = parser.parse_args()
     templates = builtin_templates(tuple(e for e in args.extensions.split(",") if e))
     wanted = set(args.families.split(",")) if args.families else {t.family for t in templates}
-    items = [(f, args.extensions, start, min(CHUNK, args.episodes - start), args.seed, args.images, args.dataset)
+    items = [(f, args.extensions, start, min(CHUNK, args.episodes - start), args.seed, args.images, args.dataset,
+              not args.no_rates)
              for f, t in enumerate(templates) if t.family in wanted for start in range(0, args.episodes, CHUNK)]
     t0 = time.perf_counter()
     with make_executor("local", args.workers) as pool:
@@ -183,28 +202,20 @@ def main() -> None:
         print(f"{family:28s} {sum(e.success for e in eps)}/{len(eps)}  median {table[family]['median_s']} s "
               f"(sim {table[family]['median_sim_s']} s)  primitives {table[family]['primitives_min_median_max']}")
     failures = collections.Counter(f"{e.family}: {e.outcome} {e.reason}".strip() for e in episodes if not e.success)
-    ratio = statistics.median(e.loop_steps_per_s / e.replayed_steps_per_s for e in episodes)
-    result = {
-        "families": table, "failures": dict(failures.most_common()),
-        "loop_vs_raw_median": round(ratio, 3),
-        "replayed_mj_step_per_s_median": round(statistics.median(e.replayed_steps_per_s for e in episodes)),
-        "replays_exact": f"{sum(e.replay_exact for e in episodes)}/{len(episodes)}",
-        "loop_vs_raw_from_initial_state_median": round(statistics.median(
-            e.loop_steps_per_s / e.raw_steps_per_s for e in episodes), 3),
-        "loop_steps_per_s_median": round(statistics.median(e.loop_steps_per_s for e in episodes)),
-        "raw_mj_step_per_s_median": round(statistics.median(e.raw_steps_per_s for e in episodes)),
-        "raw_pooled_world_mj_step_per_s_median": round(statistics.median(e.pooled_raw_steps_per_s for e in episodes)),
-        "scene_world_vs_pooled_step_time_median": round(statistics.median(
-            e.pooled_raw_steps_per_s / e.raw_steps_per_s for e in episodes), 3),
+    result = {"families": table, "failures": dict(failures.most_common()),
+              "loop_steps_per_s_median": round(statistics.median(e.loop_steps_per_s for e in episodes))}
+    if not args.no_rates:
+        result.update(_rates(episodes))
+    result.update({
         "median_s_per_episode": round(statistics.median(e.wall_s for e in episodes), 3),
-        "bench_elapsed_s": round(elapsed, 1),  # includes the replays and raw-rate measurements
+        "bench_elapsed_s": round(elapsed, 1),  # includes the replays and raw-rate measurements unless --no-rates
         # scene generation plus demonstration, per episode, on `workers` parallel workers
         "projected_hours_12000_scenes_with_demos": round(
             12000 * statistics.fmean(e.generate_s + e.wall_s for e in episodes) / args.workers / 3600, 2),
         "workers": args.workers, "images": args.images, "seed": args.seed, "dataset": args.dataset,
         "command": "bench/oracle_episodes.py " + " ".join(sys.argv[1:]),
         "episodes": [asdict(e) for e in episodes if not e.success],
-    }
+    })
     print(json.dumps({k: v for k, v in result.items() if k not in ("families", "episodes")}, indent=2))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2) + "\n")
