@@ -73,7 +73,7 @@ def can_pose(template: ComposedTemplate, graph: list[GraphObject], priors: list 
     return bool(first) and bool(then)
 
 
-def _clause(text: str) -> str:
+def as_clause(text: str) -> str:
     """A realised sentence as a clause: no final stop, lower-case start."""
     text = text.rstrip(".?! ")
     return text[0].lower() + text[1:]
@@ -97,7 +97,7 @@ def compose_instruction(template: ComposedTemplate, graph: list[GraphObject], rn
         frame = int(rng.integers(len(template.frames)))
         a = realise(template.first.texts[va], fill_slots(template.first, bind_a, rng), rng)
         b = realise(template.then.texts[vb], fill_slots(template.then, bind_b, rng), rng)
-        text = template.frames[frame].format(first=_clause(a), then=_clause(b))
+        text = template.frames[frame].format(first=as_clause(a), then=as_clause(b))
         text = text[0].upper() + text[1:]
         if MIN_WORDS <= word_count(text) <= MAX_COMPOSED_WORDS:
             return Instruction(text, template.family, f"{template.family}#{va}.{vb}.{frame}", result.nodes,

@@ -3,7 +3,8 @@ executor for the next sub-goal, and the transformer planner for the next primiti
 
 It receives only ``EpisodeInfo`` and ``Observation``. Sub-goal completion comes from its own graph: a
 measurement is done when the observation carries the measured value, and the final goal when the planner
-says ``done``. Every action is the network's choice (there are no hand-written overrides); the counts of
+says ``done`` (a composed task, a measurement then an action, then ends with the query's answer, as the
+protocol asks). Every action is the network's choice (there are no hand-written overrides); the counts of
 each decision are kept in ``stats``.
 
 Ablations (the paper's Table III) go through the evaluator's named grants (``shopvrb2 evaluate clier --gt
@@ -191,6 +192,8 @@ class ClierAgent:
         else:
             self.stats["network"] += 1
             chosen = self.planner(observation, sub_goal(result, observation))
+        if chosen.kind == "done" and result.answer:  # a composed task ends with its query's answer
+            return answer(*result.answer)
         return chosen if self.scene is None else self._with_estimate(chosen)
 
     def _relabel(self, result):

@@ -121,6 +121,31 @@ def paraphrased_pairs(root: Path | str, split: str, seed: int, path: Path = PARA
             for k, t in enumerate(load_tasks(root, split)) if t.family in families]
 
 
+def composed_pairs(pairs: list[tuple[str, list[str]]], count: int, seed: int,
+                   path: Path = PARAPHRASES) -> list[tuple[str, list[str]]]:
+    """``count`` composed (instruction, program tokens) pairs drawn from ``pairs``: a measuring instruction
+    worded as an order, then an action's, joined by one of CLIER's own ``compositions`` frames
+    (``paraphrases.yaml``), with the two programs in sequence as the generator composes them; draw k is
+    seeded by (seed, k). Empty where ``pairs`` lacks either kind."""
+    from shopvrb2.generators.compositions import as_clause, compose_programs
+    from shopvrb2.generators.phrasings import heldout_phrasings
+    from shopvrb2.programs import nodes_from_strings
+
+    frames = heldout_phrasings(str(path))["compositions"]
+    measuring = [p for p in pairs if p[1][-1].startswith("query_") and not p[0].rstrip().endswith("?")]
+    actions = [p for p in pairs if not p[1][-1].startswith("query_")]
+    if not measuring or not actions:
+        return []
+    composed = []
+    for k in range(count):
+        rng = np.random.default_rng(np.random.SeedSequence([seed, k]))
+        (first, a), (then, b) = measuring[int(rng.integers(len(measuring)))], actions[int(rng.integers(len(actions)))]
+        text = frames[int(rng.integers(len(frames)))].format(first=as_clause(first), then=as_clause(then))
+        program = compose_programs(nodes_from_strings(a), nodes_from_strings(b))
+        composed.append((text[0].upper() + text[1:], nodes_to_strings(program)))
+    return composed
+
+
 def load_demonstrations(root: Path | str, split: str) -> dict[str, list[Keyframe]]:
     """The public demonstration keyframes of ``split`` (without images) by scene id, in step order."""
     root = Path(root)

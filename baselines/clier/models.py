@@ -43,7 +43,7 @@ class ProgramGenerator(nn.Module):
         return torch.stack(logits, dim=1)
 
     @torch.no_grad()
-    def greedy(self, words: torch.Tensor, start: int, end: int, max_len: int = 20) -> list[list[int]]:
+    def greedy(self, words: torch.Tensor, start: int, end: int, max_len: int = 32) -> list[list[int]]:
         """Greedy decoding of a batch; each sequence stops at <END> (excluded) or ``max_len`` tokens."""
         states, mask, state = self.encode(words)
         token = torch.full((words.shape[0],), start, dtype=torch.long)

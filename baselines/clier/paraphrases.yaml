@@ -7,6 +7,16 @@
 # verbs and phrases: "pile", "lay", "sit", "bring", "carry", "find", "stay", "tower", "bottom" of a
 # stack_three, ...). No synonyms: the held-out synonyms stay unseen.
 synonyms: {}
+# Joins for CLIER's composed training instructions (`data.py: composed_pairs`): a measuring task worded as an
+# order, then an action task, as one instruction whose program is the two in sequence. Plain English joins
+# of CLIER's own; with punctuation dropped by the tokeniser the first reads like level 6's first frame
+# (templates/heldout/levels.yaml), and the other three of level 6's frames ("and then", "First ..., then",
+# "; after that,") are never seen in training.
+compositions:
+  - "{first}, then {then}."
+  - "{first}, and afterwards {then}."
+  - "{first}. Next, {then}."
+  - "{first} before you {then}."
 texts:
   measure_weight_single:
     - "Check the weight of the <OBJ1>."

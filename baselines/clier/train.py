@@ -67,6 +67,7 @@ class TrainSettings:
     save_every: int = 50
     resample: bool = True  # program: add instructions re-drawn from the templates for the train scenes
     paraphrase: bool = True  # program: add one re-wording per train scene with CLIER's own frames (paraphrases.yaml)
+    compose: bool = True  # program: add one composed instruction per train scene (a measurement, then an action)
     word_dropout: float = 0.15  # program: share of instruction words replaced by <UNK> in training
     unk_insertion: float = 0.3  # program: chance of inserting a run of 1-4 <UNK>s, twice per instruction
     word_deletion: float = 0.05  # program: share of instruction words deleted in training
@@ -138,11 +139,15 @@ def _datasets(settings: TrainSettings) -> tuple[str, ...]:
 def _program_pairs(settings: TrainSettings, split: str) -> list[tuple[str, list[str]]]:
     pairs = []
     for root in _datasets(settings):
-        pairs += clier_data.program_pairs(root, split)
+        own = clier_data.program_pairs(root, split)
+        scenes = len(own)
         if settings.resample:
-            pairs += clier_data.resampled_pairs(root, split, settings.seed)
+            own += clier_data.resampled_pairs(root, split, settings.seed)
         if settings.paraphrase and split == "train":
-            pairs += clier_data.paraphrased_pairs(root, split, settings.seed)
+            own += clier_data.paraphrased_pairs(root, split, settings.seed)
+        if settings.compose and split == "train":
+            own += clier_data.composed_pairs(own, scenes, settings.seed)
+        pairs += own
     return pairs
 
 

@@ -113,10 +113,29 @@ def test_the_paraphrase_augmentation_leaves_the_heldout_phrasings_unseen(small_d
         assert not set(frames) & set(heldout[family]), family
         for frame in frames:
             assert not _frame_words(frame) & heldout_only, (frame, _frame_words(frame) & heldout_only)
+    for frame in own["compositions"]:
+        assert not _frame_words(frame.replace("{first}", " ").replace("{then}", " ")) & heldout_only, frame
     tasks = clier_data.load_tasks(small_dataset, "train")
     pairs = clier_data.paraphrased_pairs(small_dataset, "train", seed=0)
     assert [program for _, program in pairs] == [clier_data.nodes_to_strings(t.program) for t in tasks]
     assert all(text != t.instruction for (text, _), t in zip(pairs, tasks, strict=True))
+
+
+def test_composed_pairs_join_a_measurement_and_an_action_with_both_programs(small_dataset):
+    from shopvrb2.programs.program import nodes_from_strings
+
+    pairs = clier_data.program_pairs(small_dataset, "train")
+    composed = clier_data.composed_pairs(pairs, 12, seed=0)
+    assert len(composed) == 12
+    assert composed == clier_data.composed_pairs(pairs, 12, seed=0) != clier_data.composed_pairs(pairs, 12, seed=1)
+    programs = [program for _, program in pairs]
+    for text, program in composed:
+        cut = next(k for k, token in enumerate(program) if token.startswith("query_")) + 1
+        first, then = program[:cut], program[cut:]
+        assert first in programs and then in programs and not then[-1].startswith("query_"), program
+        assert text[0].isupper() and "?" not in text, text
+        assert len(nodes_from_strings(program)) == len(program)  # one valid program of two parts
+    assert clier_data.composed_pairs([p for p in pairs if not p[1][-1].startswith("query_")], 5, seed=0) == []
 
 
 def test_a_program_card_of_another_normaliser_is_refused(small_dataset, tmp_path):

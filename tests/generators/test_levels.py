@@ -191,6 +191,24 @@ def test_a_composed_task_needs_the_answer_and_the_goal(level_dataset):
     assert said_done.code == "incorrect_answer"
 
 
+def test_clier_ends_a_composed_task_with_its_answer_once_the_action_is_done(level_dataset):
+    """With the reader's program the ground truth's, CLIER's planner does the action and the agent's final
+    action is the query's answer, not ``done`` (which a composed task fails)."""
+    pytest.importorskip("torch")
+    from shopvrb2.baselines.clier.agent import ClierAgent
+    from shopvrb2.baselines.clier.checkpoint import SHIPPED
+    from shopvrb2.evaluator.evaluate import worker_simulation
+    from shopvrb2.evaluator.runner import InProcessAgent, run_episode
+    from shopvrb2.programs import nodes_to_strings
+
+    scene = next(s for s in load_episodes(level_dataset, "long_horizon", images=False) if s.family.endswith("_then_remove"))
+    agent = ClierAgent(SHIPPED)
+    agent.reader.tokens_for = lambda instruction: nodes_to_strings(scene.program)
+    result, actions = run_episode(worker_simulation(scene.dataset), scene, InProcessAgent(agent), track="state", seed=1)
+    assert result.success and result.code == "task_success", result
+    assert actions[-1].action.kind == "answer" and agent.stats["network"] > 0
+
+
 def _env_action(primitive: str, target: int, side: str) -> dict:
     from shopvrb2.env import MAX_OBJECTS
     from shopvrb2.records import PRIMITIVES
