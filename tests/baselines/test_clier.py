@@ -124,7 +124,7 @@ def test_the_paraphrase_augmentation_leaves_the_heldout_phrasings_unseen(small_d
 def test_composed_pairs_join_a_measurement_and_an_action_with_both_programs(small_dataset):
     from shopvrb2.programs.program import nodes_from_strings
 
-    pairs = clier_data.program_pairs(small_dataset, "train")
+    pairs = clier_data.program_pairs(small_dataset, "train") + clier_data.resampled_pairs(small_dataset, "train", 0)
     composed = clier_data.composed_pairs(pairs, 12, seed=0)
     assert len(composed) == 12
     assert composed == clier_data.composed_pairs(pairs, 12, seed=0) != clier_data.composed_pairs(pairs, 12, seed=1)
