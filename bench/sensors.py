@@ -26,13 +26,14 @@ from shopvrb2.sim.simulation import Simulation
 from shopvrb2.world.assembly import build_world
 from shopvrb2.world.staging import applied_stiffness
 
-OBJECTS = [  # (model, material, weight in g): light and heavy variants of every pickupable SHOP-VRB2 kind
+OBJECTS = [  # (model, material, weight in g[, size]): light and heavy variants of every pickupable SHOP-VRB2 kind
     ("soda_can", "metal", 20.0), ("soda_can", "metal", 240.0), ("soda_can", "rubber", 120.0),
     ("soda_can", "plastic", 120.0), ("thermos1", "metal", 30.0), ("thermos1", "plastic", 450.0),
     ("thermos2", "metal", 400.0), ("glass1", "glass", 60.0), ("glass2", "glass", 150.0), ("glass3", "plastic", 90.0),
     ("glass4", "glass", 140.0), ("glass5", "glass", 120.0), ("mug1", "ceramic", 70.0), ("mug2", "ceramic", 140.0),
     ("mug3", "ceramic", 240.0), ("bowl1", "glass", 240.0), ("bowl2", "ceramic", 120.0), ("bowl3", "plastic", 280.0),
     ("wine_glass1", "glass", 60.0), ("wine_glass2", "glass", 150.0), ("wine_glass3", "glass", 160.0),
+    ("bowl2", "ceramic", 90.0, "small"), ("glass3", "plastic", 60.0, "small"), ("mug1", "ceramic", 50.0, "small"),
 ]
 YCB_OBJECTS = [
     ("003_cracker_box", "cardboard", 200.0), ("004_sugar_box", "cardboard", 700.0), ("005_tomato_soup_can", "metal", 40.0),
@@ -43,10 +44,11 @@ STIFFNESS_VARIANTS = (0.4, 2.5)  # the hidden model's softest and firmest factor
 
 
 def trial(sim: Simulation, dataset: str, model: str, material: str, grams: float, stiffness: float,
-          seed: int) -> tuple[float | None, float | None]:
-    """(stiffness estimate, weight reading) of one episode; None where a primitive failed."""
+          seed: int, size: tuple[str, ...] = ()) -> tuple[float | None, float | None]:
+    """(stiffness estimate, weight reading) of one episode (``size``: empty for the bigger one); None where a
+    primitive failed."""
     sim.reset(hand_built_scene([dict(model=model, material=material, weight_g=grams, xy=(0.5, 0.1),
-                                     stiffness=stiffness)], dataset), seed)
+                                     stiffness=stiffness, **({"size": size[0]} if size else {}))], dataset), seed)
     for primitive in ("move", "approach"):
         if not execute(sim, Action(primitive=primitive, target=0)).success:
             return None, None
@@ -62,10 +64,11 @@ def measure(scale: ScaleNoise, repeats: int, variants: tuple[float, ...]) -> lis
     rows = []
     for dataset, objects in (("shop-vrb2", OBJECTS), ("ycb-vrb", YCB_OBJECTS)):
         sim = Simulation(build_world(dataset), scale_noise=scale)
-        for (model, material, grams), factor in ((o, f) for o in objects for f in variants):
+        for (model, material, grams, *size), factor in ((o, f) for o in objects for f in variants):
             asked = MATERIALS[material].stiffness * factor
-            runs = [trial(sim, dataset, model, material, grams, asked, seed) for seed in range(repeats)]
-            rows.append(_row(sim, model, material, grams, applied_stiffness(asked, grams / 1000.0), runs, repeats))
+            runs = [trial(sim, dataset, model, material, grams, asked, seed, tuple(size)) for seed in range(repeats)]
+            label = f"{model}{' ' + size[0] if size else ''}"
+            rows.append(_row(sim, label, material, grams, applied_stiffness(asked, grams / 1000.0), runs, repeats))
     return rows
 
 

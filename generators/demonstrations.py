@@ -102,8 +102,10 @@ def _keyframe(sim: Simulation, scene: Scene, step: int, action: Action, result: 
 
 
 def _goal_outcome(sim: Simulation, scene: Scene, result) -> str:
-    """How an action episode ends when the oracle is done: the goal checked, and a composed task's answer."""
-    if result.status != Status.GOAL or not goal_achieved(sim, result.goal, result.target):
+    """How an action episode ends when the oracle is done, as the evaluator judges it: the ground-truth goal
+    checked (the oracle's own target is another object where a reading misled it), and a composed task's
+    answer."""
+    if result.status != Status.GOAL or not goal_achieved(sim, scene.goal, list(scene.target)):
         return "task_failure"
     if scene.answer and not answer_correct(result.answer, scene.answer, answer_quantity(scene.program)):
         return "incorrect_answer"

@@ -65,6 +65,7 @@ SEARCH_DEPTH = 0.03
 REST_SPEED = 0.005  # m/s: an object moving slower than this (its origin, and its rim turning) is at rest
 RELEASE_QUIET_STEPS = 2  # control steps everything stays at rest for before a released object counts as put down
 CLOSE_STEPS = 24  # control steps; the fingers settle on an object in 5-10, on a thin rim in up to 20
+SQUEEZE_CONTACT_STEPS = 40  # control steps a squeeze waits at each force for both pads to touch
 BUDGET = {"move": 500, "approach": 300, "lift": 120, "lower": 200}
 TABLE_LO = np.array([TABLE_CENTER_X - TABLE_SIZE[0] / 2, -TABLE_SIZE[1] / 2])
 TABLE_HI = np.array([TABLE_CENTER_X + TABLE_SIZE[0] / 2, TABLE_SIZE[1] / 2])
@@ -518,6 +519,17 @@ def weigh(sim: Simulation, action: Action) -> PrimitiveResult:
     return _ok(steps, measured="weight", value=grams)
 
 
+def _until_both_pads_touch(sim: Simulation, budget: int = SQUEEZE_CONTACT_STEPS) -> int:
+    """Control steps held until both pads touch the object and the fingers are still, at most ``budget``.
+    Under the light grip force a finger still short of a thin wall creeps towards it slower than the
+    fingers' stop speed; read then, the closure counted its creep (a wine glass read 73 % soft)."""
+    for steps in range(budget):
+        if sim.held_object() is not None and sim.robot.finger_speed() < 1e-3:
+            return steps
+        sim.robot.hold(1)
+    return budget
+
+
 def squeeze(sim: Simulation, action: Action) -> PrimitiveResult:
     """Close on the object between the fingers at two force levels; stiffness from the finger closure."""
     robot, settings = sim.robot, sim.squeeze_settings
@@ -525,6 +537,7 @@ def squeeze(sim: Simulation, action: Action) -> PrimitiveResult:
     for force in (settings.low_force, settings.high_force):
         robot.set_grip_force(force, exact=True)
         steps += robot.actuate_gripper(True, min_steps=4)
+        steps += _until_both_pads_touch(sim)
         robot.hold(2)
         steps += 2
         openings.append(robot.opening() + float(sim.rng.normal(0.0, settings.encoder_std_m)))

@@ -35,6 +35,17 @@ def test_the_oracle_completes_every_sampled_episode_of_every_family(generator, s
         assert demo.keyframes[0].action.primitive == "START"
 
 
+def test_a_demonstration_is_judged_on_the_ground_truth_target_not_the_oracles(generator, sim):
+    """A demonstration that picks up the object its own readings chose is a success only if that is the
+    scene's true target: with the truth pointing at another object, the same run is a task failure."""
+    template = {t.family: t for t in builtin_templates()}["pick_up_weight"]
+    scene = generator.make(100, 11, "train", template)
+    assert demonstrate(sim, scene, seed=0).success
+    other = next(o.index for o in scene.objects if o.index not in scene.target)
+    misled = demonstrate(sim, scene.model_copy(update={"target": [other]}), seed=0)
+    assert misled.outcome == "task_failure", misled.outcome
+
+
 def test_same_episode_and_seed_give_the_same_trajectory(generator, sim):
     scene = generator.make(7, 3, "train", builtin_templates()[0])
     first, second = demonstrate(sim, scene, seed=9), demonstrate(sim, scene, seed=9)

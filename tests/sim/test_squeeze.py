@@ -39,6 +39,29 @@ def test_squeeze_reads_the_applied_spring(sim, model, material, grams, stiffness
     assert abs(value - truth) <= STIFFNESS_TOLERANCE * truth, (value, truth)
 
 
+def test_squeeze_waits_for_a_finger_still_creeping_to_a_thin_rim(sim):
+    """Under the light grip force the second finger can still be short of a wine glass's thin rim when the
+    fingers first move slower than their stop speed; the squeeze reads only once both pads touch. In this
+    test-split scene (seed 1453989620, scene 175) the 152 g wine glass read 73 % soft before, and the
+    oracle picked the wrong glass."""
+    from shopvrb2.generators.config import SceneSettings
+    from shopvrb2.generators.demonstrations import demonstrate
+    from shopvrb2.generators.scenes import SceneGenerator
+    from shopvrb2.generators.templates import builtin_templates
+
+    template = next(t for t in builtin_templates(("stiffness",)) if t.family == "pick_up_stiffness")
+    generator = SceneGenerator("shop-vrb2", SceneSettings(width=160, height=120))
+    scene = generator.make(175, 1453989620, "test", template)
+    demo = demonstrate(Simulation(generator.world), scene, seed=175)
+    readings = {k.action.target: k.result.value for k in demo.keyframes if k.result.measured == "stiffness"}
+    assert len(readings) >= 2
+    for index, value in readings.items():
+        o = scene.objects[index]
+        truth = applied_stiffness(o.stiffness, o.weight_g / 1000.0)
+        assert abs(value - truth) <= STIFFNESS_TOLERANCE * truth, (o.model, value, truth)
+    assert demo.success, demo.outcome
+
+
 def test_a_rigid_reference_reads_the_capped_spring(sim):
     """A light can asked for 1e6 N/m gets the capped spring; the squeeze reads that, so the fingers add
     no compliance of their own that an estimate would have to calibrate away. The squeeze reads each level
