@@ -44,11 +44,11 @@ STIFFNESS_VARIANTS = (0.4, 2.5)  # the hidden model's softest and firmest factor
 
 
 def trial(sim: Simulation, dataset: str, model: str, material: str, grams: float, stiffness: float,
-          seed: int, size: tuple[str, ...] = ()) -> tuple[float | None, float | None]:
-    """(stiffness estimate, weight reading) of one episode (``size``: empty for the bigger one); None where a
+          seed: int, size: str | None = None) -> tuple[float | None, float | None]:
+    """(stiffness estimate, weight reading) of one episode (``size``: None for the bigger one); None where a
     primitive failed."""
     sim.reset(hand_built_scene([dict(model=model, material=material, weight_g=grams, xy=(0.5, 0.1),
-                                     stiffness=stiffness, **({"size": size[0]} if size else {}))], dataset), seed)
+                                     stiffness=stiffness, size=size)], dataset), seed)
     for primitive in ("move", "approach"):
         if not execute(sim, Action(primitive=primitive, target=0)).success:
             return None, None
@@ -64,10 +64,11 @@ def measure(scale: ScaleNoise, repeats: int, variants: tuple[float, ...]) -> lis
     rows = []
     for dataset, objects in (("shop-vrb2", OBJECTS), ("ycb-vrb", YCB_OBJECTS)):
         sim = Simulation(build_world(dataset), scale_noise=scale)
-        for (model, material, grams, *size), factor in ((o, f) for o in objects for f in variants):
+        for (model, material, grams, *sizes), factor in ((o, f) for o in objects for f in variants):
             asked = MATERIALS[material].stiffness * factor
-            runs = [trial(sim, dataset, model, material, grams, asked, seed, tuple(size)) for seed in range(repeats)]
-            label = f"{model}{' ' + size[0] if size else ''}"
+            size = sizes[0] if sizes else None
+            runs = [trial(sim, dataset, model, material, grams, asked, seed, size) for seed in range(repeats)]
+            label = f"{model} {size}" if size else model
             rows.append(_row(sim, label, material, grams, applied_stiffness(asked, grams / 1000.0), runs, repeats))
     return rows
 

@@ -16,7 +16,7 @@ def hand_built_scene(objects: list[dict], dataset: str = "shop-vrb2") -> Scene:
     for i, o in enumerate(objects):
         spec = catalog[o["model"]]
         records.append(SceneObject.model_construct(
-            index=i, model=o["model"], name=spec.name, size=o.get("size", spec.sizes[0]), material=o["material"], colour="red",
+            index=i, model=o["model"], name=spec.name, size=o.get("size") or spec.sizes[0], material=o["material"], colour="red",
             weight_g=o["weight_g"], stiffness=o.get("stiffness", MATERIALS[o["material"]].stiffness), fill=o.get("fill", 0.0),
             pickupable=spec.flag("pickupable"), stackable=spec.flag("stackable"), stack_base=spec.flag("stack_base"),
             position=(o["xy"][0], o["xy"][1], o.get("z", 0.0005)), orientation=tuple(o.get("orientation", (1.0, 0.0, 0.0, 0.0)))))
