@@ -38,6 +38,7 @@ class GraspPose:
     #: (a parallel gripper is the same turned by 180 degrees); for a rim grasp the direction from the object's
     #: origin to the gripped point, since the far and the near side of a rim share a heading but not a path
     avoid_key: float = 0.0
+    hold_force: float | None = None  # N per finger that holds it (None: the robot's grip force)
 
 
 def reference_yaw(point) -> float:
@@ -131,7 +132,7 @@ def plan_grasp(grasp: GraspGeometry, position: np.ndarray, yaw: float,
         if best_key is None or key > best_key:
             best_key = key
             best = GraspPose(np.array([point[0], point[1], grip_z]), heading, opening, grasp.kind,
-                             float(clearance), key_angle)
+                             float(clearance), key_angle, grasp.hold_force)
     if best is None:
         raise ValueError("grasp geometry has no admissible candidate")
     return best

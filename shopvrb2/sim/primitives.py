@@ -362,6 +362,7 @@ def approach(sim: Simulation, action: Action) -> PrimitiveResult:
         return _fail("unreachable")
     sim.grasps[i] = grasp
     robot, budget = sim.robot, _Budget(BUDGET["approach"])
+    robot.set_grip_force(grasp.hold_force or robot.limits.grip_force)  # what the next close holds it with
     robot.command_gripper(False, grasp.opening)
     rotation = gripper_down(grasp.yaw)
     hover = target_hi[2] + HOVER
@@ -533,7 +534,7 @@ def _until_both_pads_touch(sim: Simulation, budget: int = SQUEEZE_CONTACT_STEPS)
 def squeeze(sim: Simulation, action: Action) -> PrimitiveResult:
     """Close on the object between the fingers at two force levels; stiffness from the finger closure."""
     robot, settings = sim.robot, sim.squeeze_settings
-    openings, steps = [], 0
+    hold_force, openings, steps = robot.grip_force(), [], 0
     for force in (settings.low_force, settings.high_force):
         robot.set_grip_force(force, exact=True)
         steps += robot.actuate_gripper(True, min_steps=4)
@@ -541,7 +542,7 @@ def squeeze(sim: Simulation, action: Action) -> PrimitiveResult:
         robot.hold(2)
         steps += 2
         openings.append(robot.opening() + float(sim.rng.normal(0.0, settings.encoder_std_m)))
-    robot.set_grip_force(robot.limits.grip_force)
+    robot.set_grip_force(hold_force)
     held = sim.held_object()
     if held is None:
         return _fail("grasp_missed", steps)

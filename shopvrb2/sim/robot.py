@@ -204,6 +204,10 @@ class Robot:
         beyond = 2.0 * force if exact else 0.0  # N of bias: saturates the servo at any opening
         self.model.actuator_biasprm[self.finger_actuators, 0] = (-beyond, beyond)
 
+    def grip_force(self) -> float:
+        """The finger servos' present force limit (N per finger)."""
+        return float(self.model.actuator_forcerange[self.finger_actuators[0], 1])
+
     def command_gripper(self, close: bool, opening: float | None = None) -> None:
         """Close fully, or open fully / to ``opening`` (m between the fingers)."""
         if close:

@@ -110,6 +110,11 @@ def _look_at_quat(position, target) -> tuple[float, float, float, float]:
 
 FINGER_BIT = 2  # contact bit of the finger meshes: the table has it, objects do not
 PAD_CROWN = 0.012  # m: radius of the finger pads' faces along the finger
+#: m: ... and across it, well under the smallest rim's inner radius (26 mm): a pad meets one of the wall's
+#: flat segments, not two or three in parallel (a flat 16 mm pad read a small mug's spring 2x; at 14 mm a
+#: soft narrow glass's neighbouring segments still took some of the squeeze, +15 %).
+PAD_CROWN_ACROSS = 0.012
+MIN_PAD_HALF_THICKNESS = 0.0005  # m: the crowned faces' corners keep this much of the pad
 # m: the pads' torsional and rolling friction (condim 6). A pad meets a thin wall at one point, so the two
 # pads make an axis along the rim and the weight's couple turns the object about it; only rolling friction
 # resists that (docs/challenge.md, "The held object's pose").
@@ -143,15 +148,18 @@ def _fingertip_contacts(spec: mujoco.MjSpec) -> None:
     object geom (a box pad met a box wall in up to 4, and the finger's own mesh touched beside the pad),
     so a squeeze closes against exactly the object's contact spring (docs/robot.md). The pad's faces are
     crowned along the finger (radius ``PAD_CROWN``), so on a sloping wall both pads touch near their
-    middle, not at opposite edges (a couple that tilted the vessel), and they resist rolling and spinning
+    middle, not at opposite edges (a couple that tilted the vessel), and across it (``PAD_CROWN_ACROSS``),
+    so on a narrow rim a pad presses one wall segment; they resist rolling and spinning
     (``PAD_SPIN_ROLL_FRICTION``). The finger meshes still collide with the table (bit 2 of its contype)."""
     for geom in spec.geoms:
         if geom.name.endswith("_pad_collision"):
             hx, hy, hz = geom.size
             vertices = []
             for z in np.linspace(-hz, hz, 9):
-                y = hy - (PAD_CROWN - math.sqrt(PAD_CROWN**2 - z * z))
-                vertices += [(sx * hx, sy * y, z) for sx in (-1, 1) for sy in (-1, 1)]
+                for x in np.linspace(-hx, hx, 9):
+                    sag = PAD_CROWN - math.sqrt(PAD_CROWN**2 - z * z) + PAD_CROWN_ACROSS - math.sqrt(PAD_CROWN_ACROSS**2 - x * x)
+                    y = max(hy - sag, MIN_PAD_HALF_THICKNESS)
+                    vertices += [(x, sy * y, z) for sy in (-1, 1)]
             spec.add_mesh(name=f"{geom.name}_mesh", uservert=[c for v in vertices for c in v])
             geom.type, geom.meshname = mujoco.mjtGeom.mjGEOM_MESH, f"{geom.name}_mesh"
             geom.condim = 6

@@ -19,9 +19,9 @@ def sim():
     return Simulation(build_world("shop-vrb2"))
 
 
-def squeeze(sim, model, material, grams, stiffness):
+def squeeze(sim, model, material, grams, stiffness, size=None):
     sim.reset(hand_built_scene([dict(model=model, material=material, weight_g=grams, xy=(0.5, 0.1),
-                                     stiffness=stiffness)]), seed=4)
+                                     stiffness=stiffness, size=size)]), seed=4)
     for primitive in ("move", "approach"):
         assert execute(sim, Action(primitive=primitive, target=0)).success
     result = execute(sim, Action(primitive="squeeze", target=0))
@@ -37,6 +37,21 @@ def test_squeeze_reads_the_applied_spring(sim, model, material, grams, stiffness
     truth = applied_stiffness(stiffness, grams / 1000.0)
     assert sim.grasps[0].kind == kind
     assert abs(value - truth) <= STIFFNESS_TOLERANCE * truth, (value, truth)
+
+
+@pytest.mark.parametrize(("model", "material", "grams", "stiffness", "kind"), [
+    ("mug1", "ceramic", 50.0, 10000.0, "rim"), ("glass3", "plastic", 60.0, 2400.0, "side")])
+def test_a_small_vessel_is_squeezed_on_one_wall_segment_and_held(sim, model, material, grams, stiffness, kind):
+    """On a small rim or a narrow glass a flat pad pressed two or three of the wall's segments, springs in
+    parallel, and read about twice the spring; the crowned pad presses one. The soft narrow glass is then
+    held at its grasp's gentler force: at 40 N the pads went through its wall."""
+    value, sim = squeeze(sim, model, material, grams, stiffness, size="small")
+    truth = applied_stiffness(stiffness, grams / 1000.0)
+    assert sim.grasps[0].kind == kind
+    assert abs(value - truth) <= STIFFNESS_TOLERANCE * truth, (value, truth)
+    for primitive in ("close_gripper", "lift"):
+        result = execute(sim, Action(primitive=primitive, target=0))
+        assert result.success, (primitive, result.reason)
 
 
 def test_squeeze_waits_for_a_finger_still_creeping_to_a_thin_rim(sim):
