@@ -28,7 +28,7 @@ from shopvrb2.io.shards import sha256_file
 PROTOCOL_VERSION = "5"  # benchmark protocol: fixed seed and budgets below, no truth in results, grants
 # 3: the finger pads resist rolling (every grasp changed, so a run under 2 neither replays nor ranks beside one)
 # 4: the squeeze reads only once both pads touch (a squeeze's trajectory changed)
-# 5: the pads are crowned across too, a thin-walled vessel is held from the side at 15 N across segment middles
+# 5: the pads are crowned across too; the narrow glass is held at 15 N, preferably across segment middles
 PROTOCOL = {"seed": 0, "max_primitives": 60}  # what a ranked run must use
 SIGNATURE = "signature.json"
 SIGNED_FILES = ("metadata.json", "results.parquet", "actions.parquet")

@@ -64,6 +64,8 @@ class GraspGeometry:
     ``rim``: one finger inside the wall and one outside, on the wall's middle line at ``radius`` from the
     axis; the closing axis is radial, at any azimuth except within ``handle_clearance`` of ``handle_yaw``
     (a mug handle), or only at the azimuths ``closing_yaws`` when given (the walls of a box).
+    ``wall_segments``: a side grasp of a revolved wall of this many flat segments prefers closing across
+    segment middles (at a seam each pad presses two segments, springs in parallel: a squeeze reads 2x).
     ``hold_force``: the grip force (N per finger) that holds it, where the robot's default would crush it.
     """
 
@@ -74,6 +76,7 @@ class GraspGeometry:
     closing_yaws: tuple[float, ...] = ()
     handle_yaw: float | None = None
     handle_clearance: float = math.radians(60)
+    wall_segments: int = 0
     hold_force: float | None = None
 
 
@@ -81,10 +84,10 @@ class GraspGeometry:
 SIDE_GRASP_MAX_WIDTH = 0.066
 RIM_GRIP_DEPTH = 0.016  # the finger pad's centre sits this far below the rim
 SIDE_GRIP_DEPTH = 0.024  # ... this far below the top in a side grasp: the palm stays 7 mm above the top
-#: N per finger holding a thin-walled vessel from the side. Each pad presses one wall segment (the closing
-#: axis meets segment middles); at the robot's 40 N a soft plastic glass (2400 N/m) took 17 mm of
-#: penetration, deeper than its 2.6 mm wall, and the pads slipped through it. A real planner grips a cup
-#: gently too; 15 N holds a 120 g glass with a wide margin (pad friction 2).
+#: N per finger holding a thin-walled vessel from the side. At the robot's 40 N a pad on one wall segment
+#: of a soft plastic glass (2400 N/m) took 17 mm of penetration, deeper than its 2.6 mm wall, and the pads
+#: went through it. A real planner grips a cup gently too; 15 N holds a 120 g glass with a wide margin
+#: (pad friction 2).
 THIN_WALL_HOLD_FORCE = 15.0
 
 
@@ -265,10 +268,8 @@ def vessel(*, scale: float, profile: Sequence[Sequence[float]], thickness: float
             collision.append(_box(extents, center))
         extent_x = radius + x_out
     if 2 * radius <= SIDE_GRASP_MAX_WIDTH and not handle and not stem:
-        # close across segment middles: at a seam each pad pressed two segments, two springs in parallel
         grasp = GraspGeometry("side", grip_z=max(height - SIDE_GRIP_DEPTH, height / 2), width=2 * radius,
-                              closing_yaws=tuple(2 * math.pi * k / WALL_SEGMENTS for k in range(WALL_SEGMENTS // 2)),
-                              hold_force=THIN_WALL_HOLD_FORCE)
+                              wall_segments=WALL_SEGMENTS, hold_force=THIN_WALL_HOLD_FORCE)
     else:
         rim_radius = float(outer[-1, 0]) - t / 2
         grasp = GraspGeometry("rim", grip_z=height - min(RIM_GRIP_DEPTH, 0.6 * height), width=t, radius=rim_radius,

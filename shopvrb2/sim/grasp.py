@@ -16,6 +16,10 @@ PAD_HALF_WIDTH = 0.008  # ... and across it
 RIM_PAD_GAP = 0.012  # for a rim grasp each pad starts this far from the wall's face
 HOME_YAW = math.pi / 2  # closing-axis heading of the home pose, relative to the arm's azimuth (see reference_yaw)
 CANDIDATES = 24  # headings tried for round bodies and rims
+#: m: under this clearance a seam of a segmented wall is as good a heading as a segment middle. The wrist
+#: decides there: in a clutter-level scene boxed in by a thermos and a mug, the middle with the same zero
+#: clearance collided where the seam next to it went in.
+TIGHT_CLEARANCE = 0.01
 AVOID_ANGLE = math.radians(40)  # a new grasp keeps its heading this far from one that collided before
 #: The Panda hand's body around the grip site (m): half-length along the closing axis, half-width across it,
 #: and how far above the grip site its bottom is (measured from robosuite's collision mesh).
@@ -53,12 +57,21 @@ def _wrap_half_turn(yaw: float, reference: float) -> float:
     return (yaw - reference + math.pi / 2) % math.pi - math.pi / 2 + reference
 
 
+def _meets_segment_middles(grasp: GraspGeometry, local_yaw: float) -> bool:
+    """Whether a side grasp at ``local_yaw`` closes across the middles of a segmented wall's segments."""
+    if not grasp.wall_segments:
+        return True
+    step = 2 * math.pi / grasp.wall_segments
+    return abs(math.remainder(local_yaw, step)) < 1e-6
+
+
 def _candidates(grasp: GraspGeometry, position: np.ndarray, yaw: float, full_opening: float):
-    """(grip point xy, closing heading, opening) candidates in the world frame."""
+    """(grip point xy, closing heading, opening, whether it meets segment middles) candidates in the world
+    frame."""
     if grasp.kind == "side":
         local = grasp.closing_yaws or tuple(2 * math.pi * k / CANDIDATES for k in range(CANDIDATES // 2))
         for a in local:
-            yield position[:2].copy(), yaw + a, full_opening
+            yield position[:2].copy(), yaw + a, full_opening, _meets_segment_middles(grasp, a)
         return
     opening = grasp.width + 2 * (RIM_PAD_GAP + PAD_HALF_THICKNESS)
     # a revolved wall is cut into WALL_SEGMENTS convex segments: each pad meets the middle of one, never a seam
@@ -68,7 +81,7 @@ def _candidates(grasp: GraspGeometry, position: np.ndarray, yaw: float, full_ope
             continue
         heading = yaw + a
         point = position[:2] + grasp.radius * np.array([math.cos(heading), math.sin(heading)])
-        yield point, heading, opening
+        yield point, heading, opening, True
 
 
 def box_distances(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -102,14 +115,15 @@ def plan_grasp(grasp: GraspGeometry, position: np.ndarray, yaw: float,
     obstacle taller than the hand's bottom, and between the forearm and every obstacle taller than it
     hangs; grasp points within ``reach`` (horizontal distance from the base) come first, and before them
     headings more than ``AVOID_ANGLE`` from every heading in ``avoid`` (grasps that collided before); ties
-    go to the heading that turns the wrist least."""
+    go to a heading across segment middles of a segmented wall (where the hand has ``TIGHT_CLEARANCE`` or
+    more; a seam where it is clearer), then to the heading that turns the wrist least."""
     best, best_key = None, None
     grip_z = position[2] + grasp.grip_z
     lows, highs = (np.array([o[k] for o in obstacles], dtype=np.float64).reshape(-1, 2) for k in (0, 1))
     tops = np.array([o[2] for o in obstacles], dtype=np.float64)
     over_hand, over_forearm = tops > grip_z + HAND_BOTTOM, tops > grip_z + FOREARM_BOTTOM
     table_lo, table_hi = table_bounds
-    for point, raw, opening in _candidates(grasp, position, yaw, full_opening):
+    for point, raw, opening, middles in _candidates(grasp, position, yaw, full_opening):
         reference = reference_yaw(point)
         heading = _wrap_half_turn(raw, reference)
         axis = np.array([math.cos(heading), math.sin(heading)])
@@ -128,7 +142,8 @@ def plan_grasp(grasp: GraspGeometry, position: np.ndarray, yaw: float,
         reachable = reach[0] <= float(np.hypot(*point)) <= reach[1]
         key_angle, period = (raw, 2 * math.pi) if grasp.kind == "rim" else (heading, math.pi)
         fresh = all(abs(math.remainder(key_angle - a, period)) > AVOID_ANGLE for a in avoid)
-        key = (fresh, reachable, round(min(clearance, 0.05), 3), -abs(heading - reference))
+        preferred = middles or clearance < TIGHT_CLEARANCE
+        key = (fresh, reachable, round(min(clearance, 0.05), 3), preferred, -abs(heading - reference))
         if best_key is None or key > best_key:
             best_key = key
             best = GraspPose(np.array([point[0], point[1], grip_z]), heading, opening, grasp.kind,

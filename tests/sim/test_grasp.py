@@ -5,7 +5,14 @@ import math
 import numpy as np
 
 from shopvrb2.catalog.shapes import GraspGeometry
-from shopvrb2.sim.grasp import HAND_HALF_LENGTH, HAND_HALF_WIDTH, box_distances, hand_outline, plan_grasp
+from shopvrb2.sim.grasp import (
+    HAND_HALF_LENGTH,
+    HAND_HALF_WIDTH,
+    TIGHT_CLEARANCE,
+    box_distances,
+    hand_outline,
+    plan_grasp,
+)
 
 
 def test_box_distances_are_zero_inside_and_euclidean_outside():
@@ -35,6 +42,23 @@ def test_plan_grasp_turns_the_fingers_away_from_a_close_neighbour():
     crowded = plan_grasp(side, position, 0.0, neighbour, table)
     assert abs(math.sin(crowded.yaw)) > abs(math.cos(crowded.yaw))  # closing across, the hand clear of the box
     assert 0.05 - HAND_HALF_WIDTH - 1e-9 <= crowded.clearance < free.clearance
+
+
+def test_a_segmented_wall_is_closed_across_segment_middles_unless_the_hand_is_tight():
+    glass = GraspGeometry(kind="side", width=0.055, grip_z=0.05, wall_segments=12, hold_force=15.0)
+    table = (np.array([0.0, -0.6]), np.array([1.0, 0.6]))
+    position = np.array([0.5, 0.0, 0.0])
+    object_yaw = math.pi / 2 - math.radians(15) + 0.02  # the least wrist turn (heading pi/2 + 0.02) is a seam
+    step = 2 * math.pi / 12
+
+    free = plan_grasp(glass, position, object_yaw, [], table)
+    assert abs(math.remainder(free.yaw - object_yaw, step)) < 1e-6  # a segment middle
+    assert free.hold_force == 15.0
+    # a tall neighbour all around: every heading ties on clearance, and the wrist decides
+    around = [(np.array([0.3, -0.2]), np.array([0.7, 0.2]), 0.3)]
+    tight = plan_grasp(glass, position, object_yaw, around, table)
+    assert tight.clearance < TIGHT_CLEARANCE
+    assert abs(math.remainder(tight.yaw - (math.pi / 2 + 0.02), math.pi)) < 1e-6  # the seam
 
 
 def test_a_rim_grasp_that_collided_rules_out_its_point_not_the_far_side_of_the_rim():
