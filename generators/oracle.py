@@ -82,6 +82,13 @@ def _landed(sim: SceneView, i: int) -> bool:
     return low and bool(sim.contacts_of(i) - {FINGER_1, FINGER_2, ROBOT})
 
 
+def _sunk_into(sim: SceneView, top: int, bottom: int) -> bool:
+    """Whether the held ``top`` hangs over ``bottom`` with its bottom below ``bottom``'s top: lowered into a
+    vessel as far as the fingers go (:func:`~shopvrb2.sim.primitives.lower`), it is let go of there."""
+    offset = np.linalg.norm(sim.pose(top)[0][:2] - sim.pose(bottom)[0][:2])
+    return bool(offset < OVER_TOLERANCE and sim.aabb(top)[0][2] < sim.aabb(bottom)[1][2])
+
+
 def _free_hand(sim: SceneView, held: int) -> Action:
     return _act("lower", held) if sim.is_raised(held) else _act("open_gripper")
 
@@ -128,7 +135,7 @@ def _stack(sim: SceneView, targets: list[int], held: int | None) -> Action | Non
         if held is not None and held != top:
             return _free_hand(sim, held)
         if held == top:
-            if bottom in sim.contacts_of(top):
+            if bottom in sim.contacts_of(top) or _sunk_into(sim, top, bottom):
                 return _act("open_gripper")
             if not sim.is_raised(top):
                 return _act("lift", top)

@@ -14,6 +14,7 @@ vertical (the gripper always points down, its closing axis chosen by :mod:`shopv
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -47,21 +48,31 @@ PLACE_REACH = 0.72
 #: table, the folded elbow (joint 4) meets its limit (a glass rim-grasped at 0.276 m ended 2 cm short and the
 #: arm could not leave it in budget; a bowl carried to 0.27 m, 0.12 m up, did not get there)
 GRASP_REACH = (0.30, REACH[1])
+#: m: a hand rising higher than ``HIGH_REACH_HEIGHT`` from farther than ``HIGH_REACH`` from the base rises
+#: inwards to it. Stretched out that high, the arm sags instead: a thermos lifted at 0.73 m and risen there
+#: to 0.44 m to cross over another fell 28 cm onto it
+HIGH_REACH, HIGH_REACH_HEIGHT = 0.64, 0.30
 CARRY_TURNS = np.radians(np.arange(15, 181, 15))  # turns of the hand tried, both ways, to bring a carry into reach
 #: rad: the most a turned hand's closing axis is sent from the heading the arm's wrist reaches at home (joint
 #: 7 spans -166..166 degrees about a home of 45)
 WRIST_SPAN = 2.0
+HAND_CLEARANCE = 0.01  # m a carrying hand keeps from the boxes of objects taller than its bottom at a placement
 EMPTY_ZONE_HEIGHT = 0.20
 MIN_SPOT_CLEARANCE = 0.008
 SPOT_GRIDS = (0.02, 0.01)  # m: free-spot search grids, the finer one tried where the coarser has no spot
 FLAT_SUPPORT_HEIGHT = 0.035  # m: lower stack bases count as table surface for a free spot
 FLAT_SUPPORT_MARGIN = 0.015  # m: a footprint put on a flat support stays this far inside its outline (rims)
+#: m: what stands on a flat support is the object's part up to this far above the support's top (a tray's
+#: rim included), measured from the object's base; a bowl's wall above it may overhang the outline
+FLAT_RIM_ALLOWANCE = 0.005
 ON_FLAT_ROOM = 0.02  # m: a free spot on a flat support ranks as one with this much room on the table, at most
 WEIGH_SECONDS = READING_SECONDS  # the scale averages the wrist force this long
 PRESS_DEPTH = 0.003  # m the set-point goes below the landing point of a lowered object
 # m below the table top that a lowered object is searched down to for contact: a bowl held by its rim
 # swings in the grasp, so its lowest point while descending is not where it hung when the search began
 SEARCH_DEPTH = 0.03
+RIM_BAND = 0.02  # m from an object's outline within which a finger counts as over its rim
+FINGER_RIM_CLEARANCE = 0.006  # m above the top of an object a lowering finger is over, where it stops (it ends 2-3 mm lower)
 REST_SPEED = 0.005  # m/s: an object moving slower than this (its origin, and its rim turning) is at rest
 RELEASE_QUIET_STEPS = 2  # control steps everything stays at rest for before a released object counts as put down
 CLOSE_STEPS = 24  # control steps; the fingers settle on an object in 5-10, on a thin rim in up to 20
@@ -133,7 +144,10 @@ def _travel(sim: Simulation, goal_xy: np.ndarray, goal_z: float, rotation, budge
     legs = []
     if np.hypot(*(goal_xy - eef[:2])) > 0.005:
         if safe - eef[2] > 0.005:
-            legs.append(((eef[0], eef[1], safe), None))
+            rise_xy = eef[:2]
+            if safe > HIGH_REACH_HEIGHT and np.hypot(*rise_xy) > HIGH_REACH:  # rise inwards, to where the arm
+                rise_xy = rise_xy * (HIGH_REACH / np.hypot(*rise_xy))          # holds that height
+            legs.append(((rise_xy[0], rise_xy[1], safe), None))
         legs.append(((goal_xy[0], goal_xy[1], safe), rotation))
     legs.append(((goal_xy[0], goal_xy[1], goal_z), rotation))
     last = len(legs) - 1
@@ -163,6 +177,7 @@ class _Flat:
 
     def __init__(self, sim: Simulation, i: int) -> None:
         self.center, yaw = sim.pose(i)[0][:2], sim.yaw(i)
+        self.top = float(sim.aabb(i)[1][2])
         self.rotation = np.array([[math.cos(yaw), math.sin(yaw)], [-math.sin(yaw), math.cos(yaw)]])  # world → own
         extent = np.asarray(sim.world.slots[sim.slots[i]].extents[:2])
         self.round = bool(abs(extent[0] - extent[1]) < 1e-6)
@@ -199,11 +214,16 @@ def upright_footprint(sim: Simulation, i: int) -> tuple[np.ndarray, np.ndarray]:
     heading (its geometry turned by its yaw only): an object that hangs tilted (a grasp knocked askew; the
     pads' rolling friction keeps a rim-held one within a degree) rights itself when put down, so the box it
     hangs in is not where it lands."""
+    xy = _upright_outline(sim, i)
+    return xy.min(axis=0), xy.max(axis=0)
+
+
+def _upright_outline(sim: Simulation, i: int) -> np.ndarray:
+    """Object ``i``'s xy points relative to its origin as it will stand upright at its present heading."""
     slot = sim.world.slots[sim.slots[i]]
     yaw = sim.yaw(i)
     c, s = math.cos(yaw), math.sin(yaw)
-    xy = slot.vertices[:, :2] @ np.array([[c, s], [-s, c]])
-    return xy.min(axis=0), xy.max(axis=0)
+    return slot.vertices[:, :2] @ np.array([[c, s], [-s, c]])
 
 
 def free_spot(sim: Simulation, side: str, held: int, offset: np.ndarray) -> np.ndarray | None:
@@ -221,25 +241,78 @@ def free_spot(sim: Simulation, side: str, held: int, offset: np.ndarray) -> np.n
     extent = sim.world.slots[sim.slots[held]].extents
     radius = extent[0] / 2 if abs(extent[0] - extent[1]) < 1e-6 else None  # a round footprint
     footprint_radius = radius or float(np.linalg.norm(stand_above - stand_below)) / 2
+    held_disk = _containing_disk(np.vstack([sim.outline(held) - origin, _upright_outline(sim, held)]), below, above)
     hand_bottom = sim.robot.eef_pose()[0][2] - lo[2] + HAND_BOTTOM  # over the table, once put down
-    others = [sim.aabb(i) for i in range(sim.count) if i != held and not _flat_support(sim, i)]
+    others = [i for i in range(sim.count) if i != held and not _flat_support(sim, i)]
     flats = [_Flat(sim, i) for i in range(sim.count) if i != held and _flat_support(sim, i)]
-    boxes = [(b_lo[:2], b_hi[:2]) for b_lo, b_hi in others]
-    tall = [(b_lo[:2], b_hi[:2]) for b_lo, b_hi in others if b_hi[2] > hand_bottom]
+    flats = [(flat, _low_footprint(sim, held, flat.top + FLAT_RIM_ALLOWANCE)) for flat in flats]
+    neighbours = [_Neighbour(sim, i) for i in others]
+    tall = [(n.lo, n.hi) for n in neighbours if n.top > hand_bottom]
     axis = sim.robot.eef_pose()[1][:2, 0]
     axis = axis / max(float(np.linalg.norm(axis)), 1e-9)
     across = np.array([-axis[1], axis[0]])
+    footprint = _HeldFootprint(below, above, stand_below, stand_above, radius, footprint_radius, *held_disk)
     for step in SPOT_GRIDS:  # a finer grid only where the coarse one has no spot
-        spot = _best_spot(side, step, offset, below, above, stand_below, stand_above, radius, footprint_radius,
-                          boxes, flats, tall, axis, across)
+        spot = _best_spot(side, step, offset, footprint, neighbours, flats, tall, axis, across)
         if spot is not None:
             return spot
     return None
 
 
-def _best_spot(side: str, step: float, offset: np.ndarray, below: np.ndarray, above: np.ndarray,
-               stand_below: np.ndarray, stand_above: np.ndarray, radius: float | None, footprint_radius: float,
-               boxes: list, flats: list, tall: list, axis: np.ndarray, across: np.ndarray) -> np.ndarray | None:
+def _low_footprint(sim: Simulation, i: int, height: float) -> tuple[np.ndarray, np.ndarray]:
+    """The upright xy box (as :func:`upright_footprint`) of object ``i``'s part lower than ``height`` above
+    its base: the part that has to stand on a flat support; the rest (a bowl's flaring wall) may overhang."""
+    z = sim.world.slots[sim.slots[i]].vertices[:, 2]
+    xy = _upright_outline(sim, i)[z < z.min() + height]
+    return xy.min(axis=0), xy.max(axis=0)
+
+
+def _containing_disk(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, float]:
+    """(centre, radius) of the disk about the middle of box ``lo``..``hi`` that holds every xy point."""
+    centre = (lo + hi) / 2
+    return centre, float(np.max(np.linalg.norm(points - centre, axis=1)))
+
+
+class _Neighbour:
+    """Another object's footprint as two shapes that each contain it: its world box and the disk about the
+    box's middle that holds its outline (much tighter at a round object's corners)."""
+
+    def __init__(self, sim: Simulation, i: int) -> None:
+        lo, hi = sim.aabb(i)
+        self.lo, self.hi, self.top = lo[:2], hi[:2], float(hi[2])
+        self.centre, self.radius = _containing_disk(sim.outline(i), self.lo, self.hi)
+
+
+@dataclass(frozen=True)
+class _HeldFootprint:
+    """The held object's footprint relative to its origin: the box it hangs in together with the one it will
+    stand in (``below``..``above``), the standing box alone, its radius if round (and the radius around
+    its standing box), and the disk that contains both boxes' outlines."""
+
+    below: np.ndarray
+    above: np.ndarray
+    stand_below: np.ndarray
+    stand_above: np.ndarray
+    radius: float | None
+    standing_radius: float
+    disk_centre: np.ndarray
+    disk_radius: float
+
+    def gaps(self, points: np.ndarray, other: _Neighbour) -> np.ndarray:
+        """Distances from the footprint put at each of ``points`` to ``other``, from below: each footprint
+        lies in its box and in its disk, so the distance between any one shape of each is a lower bound, and
+        the largest of the four is the tightest."""
+        lo, hi, centres = points + self.below, points + self.above, points + self.disk_centre
+        return np.maximum.reduce([
+            _rect_gaps(lo, hi, other.lo, other.hi),
+            np.linalg.norm(centres - other.centre, axis=1) - self.disk_radius - other.radius,
+            box_distances(centres, other.lo, other.hi) - self.disk_radius,
+            box_distances(other.centre, lo, hi) - other.radius,
+        ])
+
+
+def _best_spot(side: str, step: float, offset: np.ndarray, footprint: _HeldFootprint, neighbours: list[_Neighbour],
+               flats: list, tall: list, axis: np.ndarray, across: np.ndarray) -> np.ndarray | None:
     """:func:`free_spot`'s search on a grid of ``step`` metres."""
     # the grid, in scan order (x outer), cut to the spots the hand reaches
     x, y_abs = (g.ravel() for g in np.meshgrid(np.arange(ZONE_X[0], ZONE_X[1] + 1e-9, step),
@@ -248,20 +321,20 @@ def _best_spot(side: str, step: float, offset: np.ndarray, below: np.ndarray, ab
     reach = np.hypot(*(points - offset).T)
     keep = (REACH[0] <= reach) & (reach <= min(REACH[1], PLACE_REACH))
     x, y_abs, points = x[keep], y_abs[keep], points[keep]
-    foot_lo, foot_hi = points + below, points + above
-    stand_lo, stand_hi = points + stand_below, points + stand_above
+    foot_lo, foot_hi = points + footprint.below, points + footprint.above
     # the whole footprint, as it hangs and as it will stand, on the named half with room to settle: the goal
     # check's rule, and the oracle's test (on the box it hangs in) that it has been carried far enough
     on_half = foot_lo[:, 1] > SIDE_MARGIN if ZONES[side] > 0 else foot_hi[:, 1] < -SIDE_MARGIN
     x, y_abs, points = x[on_half], y_abs[on_half], points[on_half]
-    foot_lo, foot_hi, stand_lo, stand_hi = foot_lo[on_half], foot_hi[on_half], stand_lo[on_half], stand_hi[on_half]
     if not len(points):
         return None
-    gap = np.min([_rect_gaps(foot_lo, foot_hi, b_lo, b_hi) for b_lo, b_hi in boxes], axis=0) if boxes else np.ones(len(points))
+    stand_lo, stand_hi = points + footprint.stand_below, points + footprint.stand_above
+    gap = np.min([footprint.gaps(points, n) for n in neighbours], axis=0) if neighbours else np.ones(len(points))
     on_flat = np.zeros(len(points), dtype=bool)
-    for flat in flats:  # on a tray or board: standing wholly on it, or clear of it (of its own outline)
-        clear = np.minimum(gap, flat.clearance(points + (stand_below + stand_above) / 2, footprint_radius))
-        holds = flat.holds(stand_lo, stand_hi, radius)
+    for flat, (low_below, low_above) in flats:  # on a tray or board: standing on it, or clear of its outline
+        clear = np.minimum(gap, flat.clearance((stand_lo + stand_hi) / 2, footprint.standing_radius))
+        low_radius = None if footprint.radius is None else float(np.max(low_above - low_below)) / 2
+        holds = flat.holds(points + low_below, points + low_above, low_radius)
         gap, on_flat = np.where(holds, gap, clear), on_flat | holds
     if tall:
         outline = hand_outline(points - offset, axis, across)
@@ -280,19 +353,36 @@ def _best_spot(side: str, step: float, offset: np.ndarray, below: np.ndarray, ab
 # -- the primitives ---------------------------------------------------------------------------------
 
 
-def _turn_into_reach(sim: Simulation, target_xy: np.ndarray, offset: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """(hand rotation, hand xy) that carries the held object's origin over ``target_xy`` with the hand turned
-    about the vertical by the smallest of ``CARRY_TURNS`` that puts the hand within reach (the object, at
-    ``offset`` from the hand, turns with it); None if none does. A bowl held by the rim on its far side from
-    the base, carried over an object near the base, would need the hand nearer the base than it can work."""
+def _carry_turn(sim: Simulation, target_xy: np.ndarray, offset: np.ndarray,
+                tall: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray | None, np.ndarray] | None:
+    """(hand rotation, None to keep the heading; hand xy) that carries the held object's origin over
+    ``target_xy``: the hand's heading kept where the hand works there (``_works_at``) and stays
+    ``HAND_CLEARANCE`` from the xy boxes ``tall`` of the objects it would meet there, else the hand turned
+    about the vertical by the smallest of ``CARRY_TURNS`` that does both (the object, at ``offset`` from the
+    hand, turns with it); failing that, the smallest turn that works; None if none does. A bowl held by the
+    rim on its far side from the base, carried over an object near the base, would need the hand nearer the
+    base than it can work; held on the side of a thermos standing next to the bowl it goes onto, the hand
+    would strike the thermos."""
     yaw = closing_yaw(sim.robot.eef_pose()[1])
-    for turn in (sign * a for a in CARRY_TURNS for sign in (1.0, -1.0)):
+    workable = None
+    for turn in (0.0, *(sign * a for a in CARRY_TURNS for sign in (1.0, -1.0))):
         c, s = math.cos(turn), math.sin(turn)
         hand = target_xy - np.array([c * offset[0] - s * offset[1], s * offset[0] + c * offset[1]])
         heading = yaw + turn
-        if _works_at(hand) and abs(math.remainder(heading - reference_yaw(hand), 2 * math.pi)) <= WRIST_SPAN:
-            return gripper_down(heading), hand
-    return None
+        if not _works_at(hand) or (turn and abs(math.remainder(heading - reference_yaw(hand), 2 * math.pi)) > WRIST_SPAN):
+            continue
+        rotation = gripper_down(heading) if turn else None
+        if _hand_clearance(hand, heading, tall) >= HAND_CLEARANCE:
+            return rotation, hand
+        workable = workable or (rotation, hand)
+    return workable
+
+
+def _hand_clearance(hand: np.ndarray, heading: float, boxes: list[tuple[np.ndarray, np.ndarray]]) -> float:
+    """The distance from the hand's footprint at ``hand`` (closing axis along ``heading``) to xy boxes."""
+    axis = np.array([math.cos(heading), math.sin(heading)])
+    outline = hand_outline(hand, axis, np.array([-axis[1], axis[0]]))
+    return min((float(box_distances(outline, lo, hi).min()) for lo, hi in boxes), default=math.inf)
 
 
 def _works_at(xy: np.ndarray) -> bool:
@@ -325,8 +415,12 @@ def move(sim: Simulation, action: Action) -> PrimitiveResult:
         goal_xy = position[:2] - offset
         if held is None:  # hover over the reachable part of the object (its far edge may be out of reach)
             goal_xy = _into_reach(goal_xy)
-        elif not _works_at(goal_xy) and (turned := _turn_into_reach(sim, position[:2], offset)) is not None:
-            rotation, goal_xy = turned
+        else:  # clear of what stands taller than the hand's bottom once the object is put down there
+            hand_bottom = top + hang + HAND_BOTTOM
+            tall = [(lo[:2], hi[:2]) for lo, hi in (sim.aabb(j) for j in range(sim.count) if j not in (held, action.target))
+                    if hi[2] > hand_bottom]
+            if (turned := _carry_turn(sim, position[:2], offset, tall)) is not None:
+                rotation, goal_xy = turned
         goal_z = top + (CARRY_CLEARANCE + hang if held is not None else HOVER)
     if not _reachable(goal_xy):
         return _fail("unreachable")
@@ -469,8 +563,32 @@ def lift(sim: Simulation, action: Action) -> PrimitiveResult:
     return _ok(budget.used) if ok else _fail("timeout", budget.used)
 
 
+def _rims_under_fingers(sim: Simulation, supports: list[int]) -> np.ndarray:
+    """Per finger, the highest top below it of the ``supports`` (the objects under the held one) whose rim
+    it is over: within ``RIM_BAND`` of the outline (the circle of a round one, else the box); -inf where
+    there is none. A finger well inside a wide bowl may go down into it beside a glass set in there."""
+    rims = np.full(2, -np.inf)
+    for k, tip in enumerate(sim.robot.finger_bottoms()):
+        for j in supports:
+            lo, hi = sim.aabb(j)
+            if hi[2] >= tip[2]:
+                continue
+            extent = sim.world.slots[sim.slots[j]].extents
+            if abs(extent[0] - extent[1]) < 1e-6:  # round: from its rim circle
+                centre, radius = _containing_disk(sim.outline(j), lo[:2], hi[:2])
+                from_rim = abs(radius - float(np.linalg.norm(tip[:2] - centre)))
+            else:
+                from_rim = float(np.min(np.abs(np.concatenate([tip[:2] - lo[:2], hi[:2] - tip[:2]]))))
+            if from_rim < RIM_BAND:
+                rims[k] = max(rims[k], hi[2])
+    return rims
+
+
 def lower(sim: Simulation, action: Action) -> PrimitiveResult:
-    """Lower the held object until it touches its support (the table or the object underneath)."""
+    """Lower the held object until it touches its support (the table or the object underneath), or until a
+    finger comes within ``FINGER_RIM_CLEARANCE`` of the rim of an object it is over: a bowl set into a
+    bowl sinks below the lower one's rim, and the finger outside the held wall would go down between the
+    two walls and be pinched there. From that height, letting go drops it the rest of the way."""
     held = sim.held_object()
     if held is None:
         return _fail("nothing_held")
@@ -481,9 +599,13 @@ def lower(sim: Simulation, action: Action) -> PrimitiveResult:
     eef = sim.robot.eef_pose()[0]
     hang = eef[2] - lo[2]
     budget = _Budget(BUDGET["lower"])
+    rims = _rims_under_fingers(sim, under) + FINGER_RIM_CLEARANCE
+
+    def at_rim() -> bool:
+        return bool(np.any(sim.robot.finger_bottoms()[:, 2] <= rims))
 
     def landed() -> bool:
-        return bool(sim.contacts_of(held) - {FINGER_1, FINGER_2, ROBOT})
+        return bool(sim.contacts_of(held) - {FINGER_1, FINGER_2, ROBOT}) or at_rim()
 
     fast_z = support + hang + 0.02
     if eef[2] > fast_z:
@@ -494,6 +616,8 @@ def lower(sim: Simulation, action: Action) -> PrimitiveResult:
         budget.spend(outcome.control_steps)
     if not landed():
         return _fail("object_dropped" if not _still_held(sim, held) else "timeout", budget.used)
+    if at_rim() and not sim.contacts_of(held) - {FINGER_1, FINGER_2, ROBOT}:
+        return _ok(budget.used)
     sim.robot.press(PRESS_DEPTH, 3)  # press lightly, so the contact is established and not a bounce
     budget.spend(3)
     return _ok(budget.used)

@@ -182,6 +182,17 @@ class Robot:
         q = self.data.qpos[self.finger_qpos]
         return float(q[0] - q[1])
 
+    def finger_bottoms(self) -> np.ndarray:
+        """(2, 3): each finger's xy (the middle of its geometry) and the lowest height its geometry reaches."""
+        bottoms = np.empty((2, 3))
+        for k, geoms in enumerate(self.finger_geoms):
+            rot = self.data.geom_xmat[geoms].reshape(-1, 3, 3)
+            centre = self.data.geom_xpos[geoms] + np.einsum("gij,gj->gi", rot, self.model.geom_aabb[geoms, :3])
+            half = np.einsum("gij,gj->gi", np.abs(rot), self.model.geom_aabb[geoms, 3:])
+            bottoms[k, :2] = centre[:, :2].mean(axis=0)
+            bottoms[k, 2] = float((centre[:, 2] - half[:, 2]).min())
+        return bottoms
+
     def closing(self) -> bool:
         """Whether the fingers are commanded closed (by close_gripper or squeeze)."""
         return bool(np.all(self.data.ctrl[self.finger_actuators] == 0.0))

@@ -181,3 +181,120 @@ def test_a_carry_over_an_object_near_the_base_turns_the_hand_into_reach(sim):
     assert act(sim, "lower", 0).success and act(sim, "open_gripper").success
     sim.robot.hold(20)
     assert sim.rests_on(0, 1)
+
+
+def test_a_bowl_set_into_a_bowl_is_let_go_above_the_lower_rim(sim):
+    # nested, the walls of bowl1 in bowl2 are a finger's width apart: lowered until it landed, the finger
+    # outside the held rim went down between them, was pinched there, and backing off lifted both bowls off
+    # the table (stack_order 185 of seed 1216243752). It stops above the lower rim; letting go drops the rest.
+    from shopvrb2.sim.checks import goal_achieved
+    from shopvrb2.sim.simulation import FINGER_1, FINGER_2
+
+    scene = hand_built_scene([dict(model="bowl1", material="glass", weight_g=105.0, xy=(0.59, 0.295)),
+                              dict(model="bowl2", material="ceramic", weight_g=230.0, xy=(0.379, -0.086))])
+    sim.reset(scene, seed=0)
+    for primitive, target in (("move", 0), ("approach", 0), ("close_gripper", 0), ("lift", 0), ("move", 1),
+                              ("lower", 0)):
+        assert act(sim, primitive, target).success, primitive
+    assert not sim.contacts_of(1) & {FINGER_1, FINGER_2}, "no finger touches the lower bowl"
+    assert sim.robot.finger_bottoms()[:, 2].min() > sim.aabb(1)[1][2], "the fingers stopped above its rim"
+    assert sim.aabb(0)[0][2] < sim.aabb(1)[1][2], "the held bowl hangs inside the lower one"
+    assert act(sim, "open_gripper").success
+    assert goal_achieved(sim, "stack", [0, 1]), "nested, at rest, touching only each other"
+
+
+def test_a_thermos_lifted_at_full_reach_rises_inwards_to_cross_over_another(sim):
+    # lifted 0.73 m from the base and risen there to 0.44 m to clear a second thermos, the arm sagged 28 cm
+    # onto it, and the carried thermos was knocked off the table (remove 851 of seed 1216243752)
+    scene = hand_built_scene([dict(model="thermos1", material="metal", weight_g=242.0, xy=(0.694, -0.245)),
+                              dict(model="thermos2", material="metal", weight_g=414.0, xy=(0.673, -0.055))])
+    sim.reset(scene, seed=0)
+    standing = sim.pose(1)[0]
+    for primitive in ("move", "approach", "close_gripper", "lift"):
+        assert act(sim, primitive, 0).success, primitive
+    assert act(sim, "move", side="right").success
+    assert sim.held_object() == 0 and sim.pose(0)[0][1] > 0, "carried over to the right half"
+    assert np.linalg.norm(sim.pose(1)[0] - standing) < 1e-3, "the other thermos was not touched"
+
+
+def test_a_free_spot_between_round_neighbours_is_found_by_their_outlines(sim):
+    # the right half's three bowls and food box leave a bowl's room only between the bowls' rims, where
+    # their bounding boxes' corners overlap the spot: searched by boxes, there was none, and the oracle
+    # tried move(right) until the loop check stopped it (remove 752 of seed 3031749267)
+    from shopvrb2.sim.checks import goal_achieved
+    from shopvrb2.sim.primitives import MIN_SPOT_CLEARANCE, _carry, _rect_gaps, free_spot
+
+    scene = hand_built_scene([
+        dict(model="food_box1", material="plastic", weight_g=88.0, xy=(0.6, 0.273), orientation=(0.698, 0, 0, 0.717)),
+        dict(model="bowl2", material="ceramic", weight_g=150.0, xy=(0.33, 0.031), orientation=(-0.805, 0, 0, 0.594)),
+        dict(model="bowl1", material="glass", weight_g=135.0, xy=(0.623, 0.001), orientation=(0.615, 0, 0, 0.788)),
+        dict(model="bowl1", material="glass", weight_g=230.0, xy=(0.479, -0.225)),
+        dict(model="bowl3", material="plastic", weight_g=215.0, xy=(0.412, 0.258), orientation=(-0.748, 0, 0, 0.664))])
+    sim.reset(scene, seed=0)
+    for primitive in ("move", "approach", "close_gripper", "lift"):
+        assert act(sim, primitive, 3).success, primitive
+    offset, _ = _carry(sim, 3)
+    spot = free_spot(sim, "right", 3, offset)
+    assert spot is not None
+    lo, hi = (corner[:2] - sim.pose(3)[0][:2] + spot for corner in sim.aabb(3))
+    box_gaps = [float(_rect_gaps(lo[None], hi[None], *(c[:2] for c in sim.aabb(j)))[0]) for j in (0, 1, 2, 4)]
+    assert min(box_gaps) < MIN_SPOT_CLEARANCE, "by bounding boxes alone the spot has no room"
+    before = [sim.pose(j)[0] for j in (0, 1, 2, 4)]
+    for primitive, target, where in (("move", -1, "right"), ("lower", 3, ""), ("open_gripper", -1, "")):
+        assert act(sim, primitive, target, where).success, primitive
+    assert goal_achieved(sim, "move_to[right]", [3])
+    assert all(np.linalg.norm(sim.pose(j)[0] - p) < 2e-3 for j, p in zip((0, 1, 2, 4), before, strict=True))
+
+
+def test_a_bowl_is_put_on_a_board_by_its_base_with_its_rim_overhanging(sim):
+    # the right half's only room for a bowl was a board 15 cm wide inside its margins: the 16 cm rim did not
+    # fit, though the 8 cm base stands on it with the rim above the board's edge (remove 411 of seed 3802676488)
+    from shopvrb2.sim.checks import goal_achieved
+
+    scene = hand_built_scene([
+        dict(model="mug3", material="ceramic", weight_g=72.0, xy=(0.28, 0.079), orientation=(0.7071, 0, 0, 0.7071)),
+        dict(model="bowl3", material="plastic", weight_g=126.0, xy=(0.377, 0.215), orientation=(-0.89, 0, 0, 0.457)),
+        dict(model="chopping_board3", material="wooden", weight_g=488.0, xy=(0.635, 0.283), size="large",
+             orientation=(-0.758, 0, 0, 0.652)),
+        dict(model="bowl2", material="ceramic", weight_g=214.0, xy=(0.488, -0.283), orientation=(-0.693, 0, 0, 0.721)),
+        dict(model="thermos2", material="metal", weight_g=407.0, xy=(0.349, -0.074))])
+    sim.reset(scene, seed=0)
+    for primitive in ("move", "approach", "close_gripper", "lift"):
+        assert act(sim, primitive, 3).success, primitive
+    for primitive, target, where in (("move", -1, "right"), ("lower", 3, ""), ("open_gripper", -1, "")):
+        assert act(sim, primitive, target, where).success, primitive
+    assert goal_achieved(sim, "move_to[right]", [3])
+    assert sim.rests_on(3, 2), "it stands on the board"
+
+
+def test_a_bowl_carried_onto_a_bowl_beside_a_thermos_turns_the_hand_clear_of_it(sim):
+    # held by its rim on the side facing the thermos, the bowl carried over the other bowl put the hand
+    # against the thermos, and the move ran out of its step budget pressing it (stack_order 801 of seed
+    # 1216243752); the hand turns about the bowl until it is clear
+    from shopvrb2.sim.checks import goal_achieved
+
+    scene = hand_built_scene([
+        dict(model="bowl3", material="plastic", weight_g=134.0, xy=(0.377, -0.057)),
+        dict(model="bowl3", material="plastic", weight_g=211.0, xy=(0.617, 0.021)),
+        dict(model="thermos1", material="metal", weight_g=404.0, xy=(0.578, 0.196)),
+        dict(model="chopping_board1", material="wooden", weight_g=575.0, xy=(0.306, 0.226), size="large")])
+    sim.reset(scene, seed=0)
+    standing = sim.pose(2)[0]
+    for primitive, target in (("move", 0), ("approach", 0), ("close_gripper", 0), ("lift", 0), ("move", 1),
+                              ("lower", 0), ("open_gripper", -1)):
+        assert act(sim, primitive, target).success, primitive
+    assert goal_achieved(sim, "stack", [0, 1])
+    assert np.linalg.norm(sim.pose(2)[0] - standing) < 1e-3, "the thermos was not touched"
+
+
+def test_a_glass_set_into_a_wide_bowl_is_lowered_onto_its_floor(sim):
+    # the fingers of a side grasp on a glass in the middle of a bowl are far from the bowl's rim: the lower
+    # goes on until the glass lands, rather than stopping at the rim and dropping it
+    scene = hand_built_scene([dict(model="glass5", material="glass", weight_g=60.0, xy=(0.5, 0.2)),
+                              dict(model="bowl2", material="ceramic", weight_g=230.0, xy=(0.45, -0.12))])
+    sim.reset(scene, seed=0)
+    for primitive, target in (("move", 0), ("approach", 0), ("close_gripper", 0), ("lift", 0), ("move", 1),
+                              ("lower", 0)):
+        assert act(sim, primitive, target).success, primitive
+    assert 1 in sim.contacts_of(0), "landed in the bowl, still held"
+    assert sim.aabb(0)[0][2] < sim.aabb(1)[1][2] - 0.03, "on the floor, below the rim"
