@@ -25,13 +25,14 @@ from shopvrb2.errors import InvalidInputError
 from shopvrb2.io.layout import atomic_write_bytes, atomic_write_text
 from shopvrb2.io.shards import sha256_file
 
-PROTOCOL_VERSION = "6"  # benchmark protocol: fixed seed and budgets below, no truth in results, grants
+PROTOCOL_VERSION = "7"  # benchmark protocol: fixed seed and budgets below, no truth in results, grants
 # 3: the finger pads resist rolling (every grasp changed, so a run under 2 neither replays nor ranks beside one)
 # 4: the squeeze reads only once both pads touch (a squeeze's trajectory changed)
 # 5: the pads are crowned across too; the narrow glass is held at 15 N, preferably across segment middles
 # 6: lower stops a finger above the rim it is over; move turns the hand clear of tall neighbours and rises
 #    inwards from far out; the free spot measures round neighbours by their circles and a flat support by
 #    what stands on it
+# 7: the free spot keeps the forearm clear of the objects taller than it reaches down
 PROTOCOL = {"seed": 0, "max_primitives": 60}  # what a ranked run must use
 SIGNATURE = "signature.json"
 SIGNED_FILES = ("metadata.json", "results.parquet", "actions.parquet")

@@ -100,10 +100,11 @@ def hand_outline(points: np.ndarray, axis: np.ndarray, across: np.ndarray) -> np
     return np.asarray(points)[..., None, :] + along + side
 
 
-def _forearm_line(point: np.ndarray) -> np.ndarray:
-    """Points (4, 2) of the forearm's footprint: from the grasp point back towards the robot base."""
-    back = -point / max(float(np.linalg.norm(point)), 1e-9)
-    return point + back * np.linspace(0.05, FOREARM_REACH, 4)[:, None]
+def forearm_line(points: np.ndarray) -> np.ndarray:
+    """Points (..., 4, 2) of the forearm's footprint: from grasp points (..., 2) back towards the robot base."""
+    points = np.asarray(points)
+    back = -points / np.maximum(np.linalg.norm(points, axis=-1, keepdims=True), 1e-9)
+    return points[..., None, :] + back[..., None, :] * np.linspace(0.05, FOREARM_REACH, 4)[:, None]
 
 
 def plan_grasp(grasp: GraspGeometry, position: np.ndarray, yaw: float,
@@ -136,7 +137,7 @@ def plan_grasp(grasp: GraspGeometry, position: np.ndarray, yaw: float,
             if over_hand.any():
                 distances.append(box_distances(hand_outline(point, axis, across)[:, None], lows[over_hand], highs[over_hand]))
             if over_forearm.any():
-                distances.append(box_distances(_forearm_line(point)[:, None], lows[over_forearm], highs[over_forearm])
+                distances.append(box_distances(forearm_line(point)[:, None], lows[over_forearm], highs[over_forearm])
                                  - FOREARM_RADIUS)
         clearance = float(min(d.min() for d in distances))
         reachable = reach[0] <= float(np.hypot(*point)) <= reach[1]

@@ -19,7 +19,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from shopvrb2.records import Action, PrimitiveResult
-from shopvrb2.sim.grasp import HAND_BOTTOM, box_distances, hand_outline, plan_grasp, reference_yaw
+from shopvrb2.sim.grasp import (
+    FOREARM_BOTTOM,
+    FOREARM_RADIUS,
+    HAND_BOTTOM,
+    box_distances,
+    forearm_line,
+    hand_outline,
+    plan_grasp,
+    reference_yaw,
+)
 from shopvrb2.sim.robot import CONTROL_HZ, closing_yaw, gripper_down
 from shopvrb2.sim.sensors import READING_SECONDS, stiffness_from_squeeze
 from shopvrb2.sim.simulation import FINGER_1, FINGER_2, ROBOT, Simulation
@@ -71,7 +80,7 @@ PRESS_DEPTH = 0.003  # m the set-point goes below the landing point of a lowered
 # m below the table top that a lowered object is searched down to for contact: a bowl held by its rim
 # swings in the grasp, so its lowest point while descending is not where it hung when the search began
 SEARCH_DEPTH = 0.03
-RIM_BAND = 0.02  # m from an object's outline within which a finger counts as over its rim
+RIM_BAND = 0.02  # m from a round object's rim circle within which a finger counts as over its rim
 FINGER_RIM_CLEARANCE = 0.006  # m above the top of an object a lowering finger is over, where it stops (it ends 2-3 mm lower)
 REST_SPEED = 0.005  # m/s: an object moving slower than this (its origin, and its rim turning) is at rest
 RELEASE_QUIET_STEPS = 2  # control steps everything stays at rest for before a released object counts as put down
@@ -229,8 +238,8 @@ def _upright_outline(sim: Simulation, i: int) -> np.ndarray:
 def free_spot(sim: Simulation, side: str, held: int, offset: np.ndarray) -> np.ndarray | None:
     """Where on a table part the held object's footprint (the box it hangs in together with its upright
     footprint, both relative to its origin) lies wholly on the half and farthest from every other object's
-    (on a flat support only where the table has little room), with the hand clear of the objects taller than
-    it reaches down, by a grid search over the spots the hand (at ``offset`` from the object's origin) can
+    (on a flat support only where the table has little room), with the hand and the forearm clear of the objects
+    taller than they reach down, by a grid search over the spots the hand (at ``offset`` from the object's origin) can
     reach, on a finer grid where the coarse one has none; None if nothing fits with ``MIN_SPOT_CLEARANCE``."""
     origin = sim.pose(held)[0][:2]
     lo, hi = sim.aabb(held)
@@ -242,18 +251,19 @@ def free_spot(sim: Simulation, side: str, held: int, offset: np.ndarray) -> np.n
     radius = extent[0] / 2 if abs(extent[0] - extent[1]) < 1e-6 else None  # a round footprint
     footprint_radius = radius or float(np.linalg.norm(stand_above - stand_below)) / 2
     held_disk = _containing_disk(np.vstack([sim.outline(held) - origin, _upright_outline(sim, held)]), below, above)
-    hand_bottom = sim.robot.eef_pose()[0][2] - lo[2] + HAND_BOTTOM  # over the table, once put down
+    grip_z = sim.robot.eef_pose()[0][2] - lo[2]  # over the table, once put down
     others = [i for i in range(sim.count) if i != held and not _flat_support(sim, i)]
     flats = [_Flat(sim, i) for i in range(sim.count) if i != held and _flat_support(sim, i)]
     flats = [(flat, _low_footprint(sim, held, flat.top + FLAT_RIM_ALLOWANCE)) for flat in flats]
     neighbours = [_Neighbour(sim, i) for i in others]
-    tall = [(n.lo, n.hi) for n in neighbours if n.top > hand_bottom]
+    tall = [(n.lo, n.hi) for n in neighbours if n.top > grip_z + HAND_BOTTOM]
+    under_forearm = [(n.lo, n.hi) for n in neighbours if n.top > grip_z + FOREARM_BOTTOM]
     axis = sim.robot.eef_pose()[1][:2, 0]
     axis = axis / max(float(np.linalg.norm(axis)), 1e-9)
     across = np.array([-axis[1], axis[0]])
     footprint = _HeldFootprint(below, above, stand_below, stand_above, radius, footprint_radius, *held_disk)
     for step in SPOT_GRIDS:  # a finer grid only where the coarse one has no spot
-        spot = _best_spot(side, step, offset, footprint, neighbours, flats, tall, axis, across)
+        spot = _best_spot(side, step, offset, footprint, neighbours, flats, tall, under_forearm, axis, across)
         if spot is not None:
             return spot
     return None
@@ -312,8 +322,9 @@ class _HeldFootprint:
 
 
 def _best_spot(side: str, step: float, offset: np.ndarray, footprint: _HeldFootprint, neighbours: list[_Neighbour],
-               flats: list, tall: list, axis: np.ndarray, across: np.ndarray) -> np.ndarray | None:
-    """:func:`free_spot`'s search on a grid of ``step`` metres."""
+               flats: list, tall: list, under_forearm: list, axis: np.ndarray, across: np.ndarray) -> np.ndarray | None:
+    """:func:`free_spot`'s search on a grid of ``step`` metres; ``tall`` and ``under_forearm``: the xy boxes
+    the hand's and the forearm's footprints keep clear of."""
     # the grid, in scan order (x outer), cut to the spots the hand reaches
     x, y_abs = (g.ravel() for g in np.meshgrid(np.arange(ZONE_X[0], ZONE_X[1] + 1e-9, step),
                                                np.arange(ZONE_Y[0], ZONE_Y[1] + 1e-9, step), indexing="ij"))
@@ -340,6 +351,10 @@ def _best_spot(side: str, step: float, offset: np.ndarray, footprint: _HeldFootp
         outline = hand_outline(points - offset, axis, across)
         for b_lo, b_hi in tall:
             gap = np.minimum(gap, box_distances(outline, b_lo, b_hi).min(axis=1))
+    if under_forearm:  # a wine glass between the spot and the base met the forearm as the hand went down
+        line = forearm_line(points - offset)
+        for b_lo, b_hi in under_forearm:
+            gap = np.minimum(gap, box_distances(line, b_lo, b_hi).min(axis=1) - FOREARM_RADIUS)
     best, best_key = None, None
     for k in np.flatnonzero(gap >= MIN_SPOT_CLEARANCE):
         # the table before a plate, tray or board (a rim, a curved or soft floor) wherever it has room
@@ -564,29 +579,26 @@ def lift(sim: Simulation, action: Action) -> PrimitiveResult:
 
 
 def _rims_under_fingers(sim: Simulation, supports: list[int]) -> np.ndarray:
-    """Per finger, the highest top below it of the ``supports`` (the objects under the held one) whose rim
-    it is over: within ``RIM_BAND`` of the outline (the circle of a round one, else the box); -inf where
-    there is none. A finger well inside a wide bowl may go down into it beside a glass set in there."""
+    """Per finger, the highest top below it of the round ``supports`` (the objects under the held one: a
+    bowl, a plate) whose rim it is over, within ``RIM_BAND`` of the rim's circle; -inf where there is none.
+    A finger well inside a wide bowl may go down into it beside a glass set in there; a tray's or a board's
+    edge is left to the landing (a bowl put on a tray near its edge stopped short of the floor)."""
     rims = np.full(2, -np.inf)
     for k, tip in enumerate(sim.robot.finger_bottoms()):
         for j in supports:
             lo, hi = sim.aabb(j)
-            if hi[2] >= tip[2]:
-                continue
             extent = sim.world.slots[sim.slots[j]].extents
-            if abs(extent[0] - extent[1]) < 1e-6:  # round: from its rim circle
-                centre, radius = _containing_disk(sim.outline(j), lo[:2], hi[:2])
-                from_rim = abs(radius - float(np.linalg.norm(tip[:2] - centre)))
-            else:
-                from_rim = float(np.min(np.abs(np.concatenate([tip[:2] - lo[:2], hi[:2] - tip[:2]]))))
-            if from_rim < RIM_BAND:
+            if hi[2] >= tip[2] or abs(extent[0] - extent[1]) >= 1e-6:
+                continue
+            centre, radius = _containing_disk(sim.outline(j), lo[:2], hi[:2])
+            if abs(radius - float(np.linalg.norm(tip[:2] - centre))) < RIM_BAND:
                 rims[k] = max(rims[k], hi[2])
     return rims
 
 
 def lower(sim: Simulation, action: Action) -> PrimitiveResult:
     """Lower the held object until it touches its support (the table or the object underneath), or until a
-    finger comes within ``FINGER_RIM_CLEARANCE`` of the rim of an object it is over: a bowl set into a
+    finger comes within ``FINGER_RIM_CLEARANCE`` of the rim of a round object it is over: a bowl set into a
     bowl sinks below the lower one's rim, and the finger outside the held wall would go down between the
     two walls and be pinched there. From that height, letting go drops it the rest of the way."""
     held = sim.held_object()

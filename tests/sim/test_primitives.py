@@ -298,3 +298,28 @@ def test_a_glass_set_into_a_wide_bowl_is_lowered_onto_its_floor(sim):
         assert act(sim, primitive, target).success, primitive
     assert 1 in sim.contacts_of(0), "landed in the bowl, still held"
     assert sim.aabb(0)[0][2] < sim.aabb(1)[1][2] - 0.03, "on the floor, below the rim"
+
+
+def test_a_free_spot_keeps_the_forearm_clear_of_a_tall_glass_towards_the_base(sim):
+    # the spot chosen for a small bowl had a wine glass between it and the robot base: the hand cleared
+    # it, but going down the forearm came to rest on the glass's rim, the bowl never landed, and the oracle
+    # lowered it until the loop check stopped it (move_single 531 of seed 760154955)
+    from shopvrb2.sim.checks import goal_achieved
+    from shopvrb2.sim.simulation import ROBOT
+
+    scene = hand_built_scene([
+        dict(model="wine_glass1", material="glass", weight_g=146.0, xy=(0.504, -0.183), orientation=(-0.989, 0, 0, 0.15)),
+        dict(model="bowl2", material="ceramic", weight_g=96.0, xy=(0.343, -0.08), size="small",
+             orientation=(0.59, 0, 0, 0.807)),
+        dict(model="wine_glass3", material="glass", weight_g=114.0, xy=(0.431, 0.232), orientation=(0.634, 0, 0, 0.773)),
+        dict(model="mug3", material="ceramic", weight_g=128.0, xy=(0.672, -0.004), orientation=(0.993, 0, 0, 0.121)),
+        dict(model="glass4", material="plastic", weight_g=45.0, xy=(0.316, -0.258), orientation=(-0.988, 0, 0, 0.156))])
+    sim.reset(scene, seed=0)
+    touched = []
+    sim.robot.step_hook = lambda: touched.extend(pair for pair in sim.touching() if ROBOT in pair)
+    for primitive, target, where in (("move", 1, ""), ("approach", 1, ""), ("close_gripper", 1, ""), ("lift", 1, ""),
+                                     ("move", -1, "right"), ("lower", 1, ""), ("open_gripper", -1, "")):
+        assert act(sim, primitive, target, where).success, primitive
+    sim.robot.step_hook = None
+    assert not touched, f"the arm touched {sorted(set(touched))}"
+    assert goal_achieved(sim, "move_to[right]", [1])
