@@ -183,6 +183,18 @@ def test_a_carry_over_an_object_near_the_base_turns_the_hand_into_reach(sim):
     assert sim.rests_on(0, 1)
 
 
+def succeed(sim, *steps):
+    """Run ``steps`` ("move 1", "move right", "open_gripper", ...) in order; each must succeed."""
+    for step in steps:
+        primitive, _, arg = step.partition(" ")
+        target, side = (int(arg), "") if arg.lstrip("-").isdigit() else (-1, arg)
+        assert act(sim, primitive, target, side).success, step
+
+
+def pick_up(i):
+    return (f"move {i}", f"approach {i}", f"close_gripper {i}", f"lift {i}")
+
+
 def test_a_bowl_set_into_a_bowl_is_let_go_above_the_lower_rim(sim):
     # nested, the walls of bowl1 in bowl2 are a finger's width apart: lowered until it landed, the finger
     # outside the held rim went down between them, was pinched there, and backing off lifted both bowls off
@@ -193,9 +205,7 @@ def test_a_bowl_set_into_a_bowl_is_let_go_above_the_lower_rim(sim):
     scene = hand_built_scene([dict(model="bowl1", material="glass", weight_g=105.0, xy=(0.59, 0.295)),
                               dict(model="bowl2", material="ceramic", weight_g=230.0, xy=(0.379, -0.086))])
     sim.reset(scene, seed=0)
-    for primitive, target in (("move", 0), ("approach", 0), ("close_gripper", 0), ("lift", 0), ("move", 1),
-                              ("lower", 0)):
-        assert act(sim, primitive, target).success, primitive
+    succeed(sim, *pick_up(0), "move 1", "lower 0")
     assert not sim.contacts_of(1) & {FINGER_1, FINGER_2}, "no finger touches the lower bowl"
     assert sim.robot.finger_bottoms()[:, 2].min() > sim.aabb(1)[1][2], "the fingers stopped above its rim"
     assert sim.aabb(0)[0][2] < sim.aabb(1)[1][2], "the held bowl hangs inside the lower one"
@@ -210,9 +220,7 @@ def test_a_thermos_lifted_at_full_reach_rises_inwards_to_cross_over_another(sim)
                               dict(model="thermos2", material="metal", weight_g=414.0, xy=(0.673, -0.055))])
     sim.reset(scene, seed=0)
     standing = sim.pose(1)[0]
-    for primitive in ("move", "approach", "close_gripper", "lift"):
-        assert act(sim, primitive, 0).success, primitive
-    assert act(sim, "move", side="right").success
+    succeed(sim, *pick_up(0), "move right")
     assert sim.held_object() == 0 and sim.pose(0)[0][1] > 0, "carried over to the right half"
     assert np.linalg.norm(sim.pose(1)[0] - standing) < 1e-3, "the other thermos was not touched"
 
@@ -231,8 +239,7 @@ def test_a_free_spot_between_round_neighbours_is_found_by_their_outlines(sim):
         dict(model="bowl1", material="glass", weight_g=230.0, xy=(0.479, -0.225)),
         dict(model="bowl3", material="plastic", weight_g=215.0, xy=(0.412, 0.258), orientation=(-0.748, 0, 0, 0.664))])
     sim.reset(scene, seed=0)
-    for primitive in ("move", "approach", "close_gripper", "lift"):
-        assert act(sim, primitive, 3).success, primitive
+    succeed(sim, *pick_up(3))
     offset, _ = _carry(sim, 3)
     spot = free_spot(sim, "right", 3, offset)
     assert spot is not None
@@ -240,8 +247,7 @@ def test_a_free_spot_between_round_neighbours_is_found_by_their_outlines(sim):
     box_gaps = [float(_rect_gaps(lo[None], hi[None], *(c[:2] for c in sim.aabb(j)))[0]) for j in (0, 1, 2, 4)]
     assert min(box_gaps) < MIN_SPOT_CLEARANCE, "by bounding boxes alone the spot has no room"
     before = [sim.pose(j)[0] for j in (0, 1, 2, 4)]
-    for primitive, target, where in (("move", -1, "right"), ("lower", 3, ""), ("open_gripper", -1, "")):
-        assert act(sim, primitive, target, where).success, primitive
+    succeed(sim, "move right", "lower 3", "open_gripper")
     assert goal_achieved(sim, "move_to[right]", [3])
     assert all(np.linalg.norm(sim.pose(j)[0] - p) < 2e-3 for j, p in zip((0, 1, 2, 4), before, strict=True))
 
@@ -259,10 +265,7 @@ def test_a_bowl_is_put_on_a_board_by_its_base_with_its_rim_overhanging(sim):
         dict(model="bowl2", material="ceramic", weight_g=214.0, xy=(0.488, -0.283), orientation=(-0.693, 0, 0, 0.721)),
         dict(model="thermos2", material="metal", weight_g=407.0, xy=(0.349, -0.074))])
     sim.reset(scene, seed=0)
-    for primitive in ("move", "approach", "close_gripper", "lift"):
-        assert act(sim, primitive, 3).success, primitive
-    for primitive, target, where in (("move", -1, "right"), ("lower", 3, ""), ("open_gripper", -1, "")):
-        assert act(sim, primitive, target, where).success, primitive
+    succeed(sim, *pick_up(3), "move right", "lower 3", "open_gripper")
     assert goal_achieved(sim, "move_to[right]", [3])
     assert sim.rests_on(3, 2), "it stands on the board"
 
@@ -280,9 +283,7 @@ def test_a_bowl_carried_onto_a_bowl_beside_a_thermos_turns_the_hand_clear_of_it(
         dict(model="chopping_board1", material="wooden", weight_g=575.0, xy=(0.306, 0.226), size="large")])
     sim.reset(scene, seed=0)
     standing = sim.pose(2)[0]
-    for primitive, target in (("move", 0), ("approach", 0), ("close_gripper", 0), ("lift", 0), ("move", 1),
-                              ("lower", 0), ("open_gripper", -1)):
-        assert act(sim, primitive, target).success, primitive
+    succeed(sim, *pick_up(0), "move 1", "lower 0", "open_gripper")
     assert goal_achieved(sim, "stack", [0, 1])
     assert np.linalg.norm(sim.pose(2)[0] - standing) < 1e-3, "the thermos was not touched"
 
@@ -293,9 +294,7 @@ def test_a_glass_set_into_a_wide_bowl_is_lowered_onto_its_floor(sim):
     scene = hand_built_scene([dict(model="glass5", material="glass", weight_g=60.0, xy=(0.5, 0.2)),
                               dict(model="bowl2", material="ceramic", weight_g=230.0, xy=(0.45, -0.12))])
     sim.reset(scene, seed=0)
-    for primitive, target in (("move", 0), ("approach", 0), ("close_gripper", 0), ("lift", 0), ("move", 1),
-                              ("lower", 0)):
-        assert act(sim, primitive, target).success, primitive
+    succeed(sim, *pick_up(0), "move 1", "lower 0")
     assert 1 in sim.contacts_of(0), "landed in the bowl, still held"
     assert sim.aabb(0)[0][2] < sim.aabb(1)[1][2] - 0.03, "on the floor, below the rim"
 
@@ -317,9 +316,7 @@ def test_a_free_spot_keeps_the_forearm_clear_of_a_tall_glass_towards_the_base(si
     sim.reset(scene, seed=0)
     touched = []
     sim.robot.step_hook = lambda: touched.extend(pair for pair in sim.touching() if ROBOT in pair)
-    for primitive, target, where in (("move", 1, ""), ("approach", 1, ""), ("close_gripper", 1, ""), ("lift", 1, ""),
-                                     ("move", -1, "right"), ("lower", 1, ""), ("open_gripper", -1, "")):
-        assert act(sim, primitive, target, where).success, primitive
+    succeed(sim, *pick_up(1), "move right", "lower 1", "open_gripper")
     sim.robot.step_hook = None
     assert not touched, f"the arm touched {sorted(set(touched))}"
     assert goal_achieved(sim, "move_to[right]", [1])
