@@ -613,11 +613,11 @@ def lower(sim: Simulation, action: Action) -> PrimitiveResult:
     budget = _Budget(BUDGET["lower"])
     rims = _rims_under_fingers(sim, under) + FINGER_RIM_CLEARANCE
 
-    def at_rim() -> bool:
-        return bool(np.any(sim.robot.finger_bottoms()[:, 2] <= rims))
+    def touches() -> bool:
+        return bool(sim.contacts_of(held) - {FINGER_1, FINGER_2, ROBOT})
 
     def landed() -> bool:
-        return bool(sim.contacts_of(held) - {FINGER_1, FINGER_2, ROBOT}) or at_rim()
+        return touches() or bool(np.any(sim.robot.finger_bottoms()[:, 2] <= rims))
 
     fast_z = support + hang + 0.02
     if eef[2] > fast_z:
@@ -628,7 +628,7 @@ def lower(sim: Simulation, action: Action) -> PrimitiveResult:
         budget.spend(outcome.control_steps)
     if not landed():
         return _fail("object_dropped" if not _still_held(sim, held) else "timeout", budget.used)
-    if at_rim() and not sim.contacts_of(held) - {FINGER_1, FINGER_2, ROBOT}:
+    if not touches():  # a finger at the rim below: let go from here
         return _ok(budget.used)
     sim.robot.press(PRESS_DEPTH, 3)  # press lightly, so the contact is established and not a bounce
     budget.spend(3)
