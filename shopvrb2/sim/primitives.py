@@ -586,13 +586,12 @@ def _rims_under_fingers(sim: Simulation, supports: list[int]) -> np.ndarray:
     rims = np.full(2, -np.inf)
     for k, tip in enumerate(sim.robot.finger_bottoms()):
         for j in supports:
-            lo, hi = sim.aabb(j)
             extent = sim.world.slots[sim.slots[j]].extents
-            if hi[2] >= tip[2] or abs(extent[0] - extent[1]) >= 1e-6:
+            support = _Neighbour(sim, j)
+            if support.top >= tip[2] or abs(extent[0] - extent[1]) >= 1e-6:
                 continue
-            centre, radius = _containing_disk(sim.outline(j), lo[:2], hi[:2])
-            if abs(radius - float(np.linalg.norm(tip[:2] - centre))) < RIM_BAND:
-                rims[k] = max(rims[k], hi[2])
+            if abs(support.radius - float(np.linalg.norm(tip[:2] - support.centre))) < RIM_BAND:
+                rims[k] = max(rims[k], support.top)
     return rims
 
 
