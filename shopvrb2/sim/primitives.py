@@ -57,10 +57,12 @@ PLACE_REACH = 0.72
 #: table, the folded elbow (joint 4) meets its limit (a glass rim-grasped at 0.276 m ended 2 cm short and the
 #: arm could not leave it in budget; a bowl carried to 0.27 m, 0.12 m up, did not get there)
 GRASP_REACH = (0.30, REACH[1])
-#: m: a hand rising higher than ``HIGH_REACH_HEIGHT`` from farther than ``HIGH_REACH`` from the base rises
-#: inwards to it. Stretched out that high, the arm sags instead: a thermos lifted at 0.73 m and risen there
-#: to 0.44 m to cross over another fell 28 cm onto it
-HIGH_REACH, HIGH_REACH_HEIGHT = 0.64, 0.30
+#: (height, reach) in m: the farthest from the base a rising hand is sent at each height (linear between, the
+#: last reach above the last height). Stretched farther, the arm sags or straightens its elbow and cannot
+#: come back in: empty-handed it holds 0.80 m out up to 0.20 m high, 0.76 m up to 0.25 m, and straightens
+#: its elbow at 0.76 m and 0.30 m (bench/arm_workspace.py); a thermos lifted at 0.73 m and risen there to
+#: 0.44 m fell 28 cm onto another, and a hand that squeezed a bowl 0.80 m out could not rise there to 0.27 m
+HOLD_REACH = ((0.20, 0.78), (0.30, 0.64))
 CARRY_TURNS = np.radians(np.arange(15, 181, 15))  # turns of the hand tried, both ways, to bring a carry into reach
 #: rad: the most a turned hand's closing axis is sent from the heading the arm's wrist reaches at home (joint
 #: 7 spans -166..166 degrees about a home of 45)
@@ -153,15 +155,40 @@ def _travel(sim: Simulation, goal_xy: np.ndarray, goal_z: float, rotation, budge
     legs = []
     if np.hypot(*(goal_xy - eef[:2])) > 0.005:
         if safe - eef[2] > 0.005:
-            rise_xy = eef[:2]
-            if safe > HIGH_REACH_HEIGHT and np.hypot(*rise_xy) > HIGH_REACH:  # rise inwards, to where the arm
-                rise_xy = rise_xy * (HIGH_REACH / np.hypot(*rise_xy))          # holds that height
-            legs.append(((rise_xy[0], rise_xy[1], safe), None))
+            legs += [(point, None) for point in _rise(eef, safe)]
         legs.append(((goal_xy[0], goal_xy[1], safe), rotation))
     legs.append(((goal_xy[0], goal_xy[1], goal_z), rotation))
     last = len(legs) - 1
     motion = CARRYING if carrying else {}
     return all(_go(sim, p, r, budget, via=k < last, **motion) for k, (p, r) in enumerate(legs))
+
+
+def _hold_reach(z: float) -> float:
+    """The farthest from the base the arm holds the hand at height ``z`` (``HOLD_REACH``)."""
+    heights, reaches = zip(*HOLD_REACH, strict=True)
+    return float(np.interp(z, heights, reaches))
+
+
+def _hold_height(reach: float) -> float:
+    """The highest the arm holds the hand at ``reach`` from the base (no limit inside the last reach)."""
+    heights, reaches = zip(*HOLD_REACH, strict=True)
+    return math.inf if reach <= reaches[-1] else float(np.interp(reach, reaches[::-1], heights[::-1]))
+
+
+def _rise(eef: np.ndarray, safe: float) -> list[np.ndarray]:
+    """The points a hand at ``eef`` rises through to height ``safe``: straight up as high as the arm holds it
+    where it is (clear of what it let go of), then in towards the base as it rises on, to where the arm holds
+    that height."""
+    xy, reach = eef[:2], float(np.hypot(*eef[:2]))
+    inner = _hold_reach(safe)
+    if reach <= inner:
+        return [np.array([xy[0], xy[1], safe])]
+    points = []
+    up = min(safe, _hold_height(reach))
+    if up - eef[2] > 0.005:
+        points.append(np.array([xy[0], xy[1], up]))
+    inward = xy * (inner / reach)
+    return points + [np.array([inward[0], inward[1], safe])]
 
 
 def _still_held(sim: Simulation, held: int | None) -> bool:

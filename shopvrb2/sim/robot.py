@@ -39,7 +39,9 @@ class MotionLimits:
     near_tolerance: float = 0.025  # m, and near_tilt (rad, of the hand's axis; its heading is free): "near"
     near_tilt: float = 0.1  # for a pose that the arm cannot quite reach
     integral_gain: float = 0.15  # per control step
-    integral_limit: float = 0.03  # m
+    #: m: the longest shift of the set-point the integral term makes; shorter than ``integral_zone``, so a hand
+    #: at rest where the term has shifted it is close enough for the term to keep working and unwind
+    integral_limit: float = 0.02
     integral_zone: float = 0.03  # m: the integral term accumulates only this close to the target
     grip_force: float = 40.0  # N per finger (the Panda hand holds 70 N continuously)
 
@@ -264,8 +266,11 @@ class Robot:
         error = self.target_position - self.data.site_xpos[self.controller.site]
         if np.linalg.norm(error) > self.limits.integral_zone:
             return
-        lim = self.limits.integral_limit
-        self._integral = np.clip(self._integral + self.limits.integral_gain * error, -lim, lim)
+        integral = self._integral + self.limits.integral_gain * error
+        length = float(np.linalg.norm(integral))
+        if length > self.limits.integral_limit:
+            integral *= self.limits.integral_limit / length
+        self._integral = integral
 
     def move_to(self, position, rotation=None, *, speed: float | None = None, budget: int = 200,
                 stop: Callable[[], bool] | None = None, via: bool = False, end_speed: float | None = None,

@@ -69,3 +69,18 @@ def test_the_hand_tracks_a_moving_set_point(setup):
     outcome = robot.move_to(goal)
     assert outcome.reached and np.linalg.norm(robot.eef_pose()[0] - goal) < 0.003
     assert max(deviations) < 0.03  # a pure PD target at 0.8 m/s would trail by about 9 cm
+
+
+def test_a_hand_held_against_a_joint_limit_does_not_stall_the_next_motion(setup):
+    # folded near the base, the elbow at its limit, the hand stays 4 cm short and the integral term winds up;
+    # at its per-axis limit it shifted the next set-point farther than the zone it works in, so the hand
+    # rested where the shifted set-point was and never reached the next pose (remove 829 of seed 3828276997)
+    from shopvrb2.sim.robot import gripper_down
+
+    world, data, _ = setup
+    robot = Robot(world, data)
+    rotation = gripper_down(np.radians(125))
+    robot.move_to((0.25, -0.1, 0.03), rotation)
+    robot.move_to((0.25, -0.1, 0.07), rotation, budget=100)
+    outcome = robot.move_to((0.5, 0.0, 0.1), rotation, budget=300)
+    assert outcome.reached and np.linalg.norm(robot.eef_pose()[0] - (0.5, 0.0, 0.1)) < 0.003

@@ -320,3 +320,22 @@ def test_a_free_spot_keeps_the_forearm_clear_of_a_tall_glass_towards_the_base(si
     sim.robot.step_hook = None
     assert not touched, f"the arm touched {sorted(set(touched))}"
     assert goal_achieved(sim, "move_to[right]", [1])
+
+
+def test_an_empty_hand_that_squeezed_a_bowl_at_full_reach_rises_inwards_to_move_on(sim):
+    # the bowl's far rim, 0.80 m from the base, is the clearest grasp; rising there to 0.27 m to cross over
+    # the wine glasses, the arm could not hold the height, and move(1) ran out of its step budget
+    # (pick_up_stiffness 329 of seed 3828276997, its bowl here 4 cm farther out)
+    scene = hand_built_scene([
+        dict(model="bowl3", size="medium-sized", material="plastic", weight_g=142.0, xy=(0.72, -0.25),
+             orientation=(-0.075, 0, 0, 0.997), stiffness=4277.1),
+        dict(model="wine_glass2", size="medium-sized", material="plastic", weight_g=109.5, xy=(0.309, 0.212),
+             orientation=(0.919, 0, 0, 0.395)),
+        dict(model="plate2", size="small", material="ceramic", weight_g=159.7, xy=(0.554, 0.183),
+             orientation=(0.313, 0, 0, 0.95)),
+        dict(model="wine_glass2", size="medium-sized", material="glass", weight_g=81.7, xy=(0.379, -0.166),
+             orientation=(-0.997, 0, 0, 0.073))])
+    sim.reset(scene, seed=0)
+    succeed(sim, "move 0", "approach 0", "squeeze 0", "open_gripper")
+    assert np.hypot(*sim.robot.eef_pose()[0][:2]) > 0.79, "the squeeze was at full reach"
+    succeed(sim, "move 1")
