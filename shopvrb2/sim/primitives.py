@@ -202,6 +202,12 @@ def _rect_gaps(lo_a: np.ndarray, hi_a: np.ndarray, lo_b: np.ndarray, hi_b: np.nd
     return np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1])
 
 
+def _is_round(sim: Simulation, i: int) -> bool:
+    """Whether object ``i``'s footprint is round (a bowl, a plate, a can): its catalogue box is square."""
+    extent = sim.world.slots[sim.slots[i]].extents
+    return bool(abs(extent[0] - extent[1]) < 1e-6)
+
+
 def _flat_support(sim: Simulation, i: int) -> bool:
     """A low stack base (tray, board, plate) that an object may be put down on when cleared to a side."""
     return sim.scene.objects[i].stack_base and sim.aabb(i)[1][2] < FLAT_SUPPORT_HEIGHT
@@ -215,9 +221,8 @@ class _Flat:
         self.center, yaw = sim.pose(i)[0][:2], sim.yaw(i)
         self.top = float(sim.aabb(i)[1][2])
         self.rotation = np.array([[math.cos(yaw), math.sin(yaw)], [-math.sin(yaw), math.cos(yaw)]])  # world → own
-        extent = np.asarray(sim.world.slots[sim.slots[i]].extents[:2])
-        self.round = bool(abs(extent[0] - extent[1]) < 1e-6)
-        self.outer = extent / 2
+        self.round = _is_round(sim, i)
+        self.outer = np.asarray(sim.world.slots[sim.slots[i]].extents[:2]) / 2
         self.half = self.outer - FLAT_SUPPORT_MARGIN
 
     def _local(self, points: np.ndarray) -> np.ndarray:
@@ -266,31 +271,37 @@ def free_spot(sim: Simulation, side: str, held: int, offset: np.ndarray) -> np.n
     """Where on a table part the held object's footprint (the box it hangs in together with its upright
     footprint, both relative to its origin) lies wholly on the half and farthest from every other object's
     (on a flat support only where the table has little room), with the hand and the forearm clear of the objects
-    taller than they reach down, by a grid search over the spots the hand (at ``offset`` from the object's origin) can
-    reach, on a finer grid where the coarse one has none; None if nothing fits with ``MIN_SPOT_CLEARANCE``."""
+    taller than they reach down and the fingers ``RIM_BAND`` outside the rims of the round ones taller than the
+    fingers' bottom (where :func:`lower` would stop them), by a
+    grid search over the spots the hand (at ``offset`` from the object's origin) can reach, on a finer grid where
+    the coarse one has none; None if nothing fits with ``MIN_SPOT_CLEARANCE``."""
     origin = sim.pose(held)[0][:2]
     lo, hi = sim.aabb(held)
     # where it stands once released (an object held off its centre of mass hangs tilted and rights itself on
     # landing), and, for the clearance from the neighbours, that together with the box it hangs in
     stand_below, stand_above = upright_footprint(sim, held)
     below, above = np.minimum(lo[:2] - origin, stand_below), np.maximum(hi[:2] - origin, stand_above)
-    extent = sim.world.slots[sim.slots[held]].extents
-    radius = extent[0] / 2 if abs(extent[0] - extent[1]) < 1e-6 else None  # a round footprint
+    radius = sim.world.slots[sim.slots[held]].extents[0] / 2 if _is_round(sim, held) else None
     footprint_radius = radius or float(np.linalg.norm(stand_above - stand_below)) / 2
     held_disk = _containing_disk(np.vstack([sim.outline(held) - origin, _upright_outline(sim, held)]), below, above)
-    grip_z = sim.robot.eef_pose()[0][2] - lo[2]  # over the table, once put down
+    eef = sim.robot.eef_pose()[0]
+    grip_z = eef[2] - lo[2]  # over the table, once put down
+    fingers = sim.robot.finger_bottoms()
+    fingers_xy, finger_z = fingers[:, :2] - eef[:2], float(fingers[:, 2].min() - lo[2])  # from the hand; over the table
     others = [i for i in range(sim.count) if i != held and not _flat_support(sim, i)]
     flats = [_Flat(sim, i) for i in range(sim.count) if i != held and _flat_support(sim, i)]
     flats = [(flat, _low_footprint(sim, held, flat.top + FLAT_RIM_ALLOWANCE)) for flat in flats]
     neighbours = [_Neighbour(sim, i) for i in others]
     tall = [(n.lo, n.hi) for n in neighbours if n.top > grip_z + HAND_BOTTOM]
     under_forearm = [(n.lo, n.hi) for n in neighbours if n.top > grip_z + FOREARM_BOTTOM]
+    under_fingers = [n for n in neighbours if n.round and n.top + FINGER_RIM_CLEARANCE > finger_z]
     axis = sim.robot.eef_pose()[1][:2, 0]
     axis = axis / max(float(np.linalg.norm(axis)), 1e-9)
     across = np.array([-axis[1], axis[0]])
     footprint = _HeldFootprint(below, above, stand_below, stand_above, radius, footprint_radius, *held_disk)
     for step in SPOT_GRIDS:  # a finer grid only where the coarse one has no spot
-        spot = _best_spot(side, step, offset, footprint, neighbours, flats, tall, under_forearm, axis, across)
+        spot = _best_spot(side, step, offset, footprint, neighbours, flats, tall, under_forearm, axis, across,
+                          fingers_xy, under_fingers)
         if spot is not None:
             return spot
     return None
@@ -318,6 +329,7 @@ class _Neighbour:
         lo, hi = sim.aabb(i)
         self.lo, self.hi, self.top = lo[:2], hi[:2], float(hi[2])
         self.centre, self.radius = _containing_disk(sim.outline(i), self.lo, self.hi)
+        self.round = _is_round(sim, i)
 
 
 @dataclass(frozen=True)
@@ -349,9 +361,11 @@ class _HeldFootprint:
 
 
 def _best_spot(side: str, step: float, offset: np.ndarray, footprint: _HeldFootprint, neighbours: list[_Neighbour],
-               flats: list, tall: list, under_forearm: list, axis: np.ndarray, across: np.ndarray) -> np.ndarray | None:
+               flats: list, tall: list, under_forearm: list, axis: np.ndarray, across: np.ndarray,
+               fingers_xy: np.ndarray, under_fingers: list[_Neighbour]) -> np.ndarray | None:
     """:func:`free_spot`'s search on a grid of ``step`` metres; ``tall`` and ``under_forearm``: the xy boxes
-    the hand's and the forearm's footprints keep clear of."""
+    the hand's and the forearm's footprints keep clear of; ``under_fingers``: the round neighbours whose rim
+    circle each finger (at ``fingers_xy`` from the hand) keeps ``RIM_BAND`` outside."""
     # the grid, in scan order (x outer), cut to the spots the hand reaches
     x, y_abs = (g.ravel() for g in np.meshgrid(np.arange(ZONE_X[0], ZONE_X[1] + 1e-9, step),
                                                np.arange(ZONE_Y[0], ZONE_Y[1] + 1e-9, step), indexing="ij"))
@@ -382,6 +396,10 @@ def _best_spot(side: str, step: float, offset: np.ndarray, footprint: _HeldFootp
         line = forearm_line(points - offset)
         for b_lo, b_hi in under_forearm:
             gap = np.minimum(gap, box_distances(line, b_lo, b_hi).min(axis=1) - FOREARM_RADIUS)
+    for n in under_fingers:  # a finger over a round neighbour's rim: lower would stop there, above the table
+        for finger in fingers_xy:
+            outside = np.linalg.norm(points - offset + finger - n.centre, axis=1) - n.radius
+            gap = np.where(outside >= RIM_BAND, gap, -np.inf)
     best, best_key = None, None
     for k in np.flatnonzero(gap >= MIN_SPOT_CLEARANCE):
         # the table before a plate, tray or board (a rim, a curved or soft floor) wherever it has room
@@ -613,9 +631,8 @@ def _rims_under_fingers(sim: Simulation, supports: list[int]) -> np.ndarray:
     rims = np.full(2, -np.inf)
     for k, tip in enumerate(sim.robot.finger_bottoms()):
         for j in supports:
-            extent = sim.world.slots[sim.slots[j]].extents
             support = _Neighbour(sim, j)
-            if support.top >= tip[2] or abs(extent[0] - extent[1]) >= 1e-6:
+            if support.top >= tip[2] or not support.round:
                 continue
             if abs(support.radius - float(np.linalg.norm(tip[:2] - support.centre))) < RIM_BAND:
                 rims[k] = max(rims[k], support.top)

@@ -339,3 +339,28 @@ def test_an_empty_hand_that_squeezed_a_bowl_at_full_reach_rises_inwards_to_move_
     succeed(sim, "move 0", "approach 0", "squeeze 0", "open_gripper")
     assert np.hypot(*sim.robot.eef_pose()[0][:2]) > 0.79, "the squeeze was at full reach"
     succeed(sim, "move 1")
+
+
+def test_a_bowl_put_down_beside_a_bowl_keeps_its_fingers_off_the_other_rim():
+    # the free spot for a YCB bowl held by its rim put the outer finger 1.1 cm outside the rim of the bowl
+    # beside it: lower stopped there at once, above the table, and the oracle lowered until the loop check
+    # stopped it (move_weight 1 of seed 2982961268); the fingers keep RIM_BAND outside a round neighbour's rim
+    from shopvrb2.sim.checks import goal_achieved
+
+    ycb = Simulation(build_world("ycb-vrb"), scale_noise=ScaleNoise())
+    scene = hand_built_scene([
+        dict(model="024_bowl", size="medium-sized", material="plastic", weight_g=150.8, xy=(0.443716, -0.097722),
+             orientation=(-0.470513, 0, 0, 0.882393), stiffness=3986.3),
+        dict(model="008_pudding_box", size="small", material="cardboard", weight_g=332.4, xy=(0.698587, -0.183278),
+             orientation=(0.987601, 0, 0, 0.156985), stiffness=3334.1),
+        dict(model="002_master_chef_can", size="large", material="metal", weight_g=247.5, xy=(0.633442, 0.095326),
+             orientation=(-0.960434, 0, 0, 0.278509), stiffness=27397.7),
+        dict(model="024_bowl", size="medium-sized", material="plastic", weight_g=124.6, xy=(0.353165, 0.222738),
+             orientation=(0.38133, 0, 0, 0.924439), stiffness=5313.5),
+        dict(model="003_cracker_box", size="large", material="cardboard", weight_g=729.9, xy=(0.319535, -0.274862),
+             orientation=(0.061683, 0, 0, 0.998096), stiffness=7740.3)], dataset="ycb-vrb")
+    ycb.reset(scene, seed=0)
+    succeed(ycb, *pick_up(3), "move left", "lower 3")
+    assert 0 not in ycb.contacts_of(3) and ycb.aabb(3)[0][2] < 0.005, "lowered to the table, not stopped above the other rim"
+    succeed(ycb, "open_gripper")
+    assert goal_achieved(ycb, "move_to[left]", [3])
