@@ -272,9 +272,9 @@ def free_spot(sim: Simulation, side: str, held: int, offset: np.ndarray) -> np.n
     footprint, both relative to its origin) lies wholly on the half and farthest from every other object's
     (on a flat support only where the table has little room), with the hand and the forearm clear of the objects
     taller than they reach down and the fingers ``RIM_BAND`` outside the rims of the round ones taller than the
-    fingers' bottom (where :func:`lower` would stop them), by a
-    grid search over the spots the hand (at ``offset`` from the object's origin) can reach, on a finer grid where
-    the coarse one has none; None if nothing fits with ``MIN_SPOT_CLEARANCE``."""
+    fingers' bottom (where :func:`lower` would stop them), by a grid search over the spots the hand (at
+    ``offset`` from the object's origin) can reach, on a finer grid where the coarse one has none; None if
+    nothing fits with ``MIN_SPOT_CLEARANCE``."""
     origin = sim.pose(held)[0][:2]
     lo, hi = sim.aabb(held)
     # where it stands once released (an object held off its centre of mass hangs tilted and rights itself on
