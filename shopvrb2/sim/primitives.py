@@ -163,16 +163,19 @@ def _travel(sim: Simulation, goal_xy: np.ndarray, goal_z: float, rotation, budge
     return all(_go(sim, p, r, budget, via=k < last, **motion) for k, (p, r) in enumerate(legs))
 
 
+_HOLD_HEIGHTS, _HOLD_REACHES = zip(*HOLD_REACH, strict=True)
+
+
 def _hold_reach(z: float) -> float:
     """The farthest from the base the arm holds the hand at height ``z`` (``HOLD_REACH``)."""
-    heights, reaches = zip(*HOLD_REACH, strict=True)
-    return float(np.interp(z, heights, reaches))
+    return float(np.interp(z, _HOLD_HEIGHTS, _HOLD_REACHES))
 
 
 def _hold_height(reach: float) -> float:
     """The highest the arm holds the hand at ``reach`` from the base (no limit inside the last reach)."""
-    heights, reaches = zip(*HOLD_REACH, strict=True)
-    return math.inf if reach <= reaches[-1] else float(np.interp(reach, reaches[::-1], heights[::-1]))
+    if reach <= _HOLD_REACHES[-1]:
+        return math.inf
+    return float(np.interp(reach, _HOLD_REACHES[::-1], _HOLD_HEIGHTS[::-1]))
 
 
 def _rise(eef: np.ndarray, safe: float) -> list[np.ndarray]:
@@ -284,7 +287,7 @@ def free_spot(sim: Simulation, side: str, held: int, offset: np.ndarray) -> np.n
     radius = sim.world.slots[sim.slots[held]].extents[0] / 2 if _is_round(sim, held) else None
     footprint_radius = radius or float(np.linalg.norm(stand_above - stand_below)) / 2
     held_disk = _containing_disk(np.vstack([sim.outline(held) - origin, _upright_outline(sim, held)]), below, above)
-    eef = sim.robot.eef_pose()[0]
+    eef, hand_rotation = sim.robot.eef_pose()
     grip_z = eef[2] - lo[2]  # over the table, once put down
     fingers = sim.robot.finger_bottoms()
     fingers_xy, finger_z = fingers[:, :2] - eef[:2], float(fingers[:, 2].min() - lo[2])  # from the hand; over the table
@@ -295,7 +298,7 @@ def free_spot(sim: Simulation, side: str, held: int, offset: np.ndarray) -> np.n
     tall = [(n.lo, n.hi) for n in neighbours if n.top > grip_z + HAND_BOTTOM]
     under_forearm = [(n.lo, n.hi) for n in neighbours if n.top > grip_z + FOREARM_BOTTOM]
     under_fingers = [n for n in neighbours if n.round and n.top + FINGER_RIM_CLEARANCE > finger_z]
-    axis = sim.robot.eef_pose()[1][:2, 0]
+    axis = hand_rotation[:2, 0]
     axis = axis / max(float(np.linalg.norm(axis)), 1e-9)
     across = np.array([-axis[1], axis[0]])
     footprint = _HeldFootprint(below, above, stand_below, stand_above, radius, footprint_radius, *held_disk)
@@ -629,10 +632,10 @@ def _rims_under_fingers(sim: Simulation, supports: list[int]) -> np.ndarray:
     A finger well inside a wide bowl may go down into it beside a glass set in there; a tray's or a board's
     edge is left to the landing (a bowl put on a tray near its edge stopped short of the floor)."""
     rims = np.full(2, -np.inf)
+    round_supports = [n for n in (_Neighbour(sim, j) for j in supports) if n.round]
     for k, tip in enumerate(sim.robot.finger_bottoms()):
-        for j in supports:
-            support = _Neighbour(sim, j)
-            if support.top >= tip[2] or not support.round:
+        for support in round_supports:
+            if support.top >= tip[2]:
                 continue
             if abs(support.radius - float(np.linalg.norm(tip[:2] - support.centre))) < RIM_BAND:
                 rims[k] = max(rims[k], support.top)
