@@ -36,6 +36,8 @@ def clier(
     seed: Annotated[int, typer.Option(help="Training seed (initial weights, batch order).")] = 0,
     epochs: Annotated[int | None, typer.Option(help="Epochs (default: 16 program, 30 planner, 8 segmentation, 10 attributes).")] = None,
     threads: Annotated[int, typer.Option(help="torch CPU threads.")] = 1,
+    schedule: Annotated[str, typer.Option(help="Learning rate over the run: constant, or cosine (falls to 0 at the "
+                                          "last step).")] = "constant",
 ) -> None:
     """Train CLIER's learned modules on the train split, keep the best epoch on val, write checkpoints."""
     from shopvrb2.baselines.clier.data import fingerprint
@@ -48,6 +50,8 @@ def clier(
         raise InvalidInputError(f"--module {module!r}: use program, planner, segmentation, attributes or all")
     if epochs is not None and epochs < 1 or threads < 1:
         raise InvalidInputError("--epochs and --threads must be >= 1")
+    if schedule not in ("constant", "cosine"):
+        raise InvalidInputError(f"--schedule {schedule!r}: use constant or cosine")
     if len(data) > 1 and set(modules) - {"program", "planner"}:
         raise InvalidInputError("--data given more than once: only the program and planner modules train on several datasets")
     first, *extra = data
@@ -55,7 +59,8 @@ def clier(
     for name in modules:
         settings = TrainSettings(module=name, data=str(first), fingerprint=fingerprint(first),
                                  extra_data=tuple(map(str, extra)), extra_fingerprints=tuple(map(fingerprint, extra)),
-                                 seed=seed, epochs=epochs or EPOCHS[name], batch_size=BATCH[name], threads=threads)
+                                 seed=seed, epochs=epochs or EPOCHS[name], batch_size=BATCH[name], threads=threads,
+                                 schedule=schedule)
         with _progress("steps") as progress:
             bar = progress.add_task(f"training clier {name}", total=None)
             card = train_module(settings, out, command,

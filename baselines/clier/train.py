@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -63,6 +64,7 @@ class TrainSettings:
     epochs: int = 30
     batch_size: int = 64
     lr: float = 2e-3
+    schedule: str = "constant"  # or "cosine": the learning rate falls from ``lr`` to 0 over the run
     threads: int = 1
     save_every: int = 50
     resample: bool = True  # program: add instructions re-drawn from the templates for the train scenes
@@ -253,6 +255,13 @@ def _save_state(path: Path, state: dict) -> None:
     atomic_write_bytes(path, buffer.getvalue())
 
 
+def learning_rate(settings: TrainSettings, step: int, total: int) -> float:
+    """The learning rate of step ``step`` (0-based) of ``total``: constant, or a cosine from ``lr`` to 0."""
+    if settings.schedule == "cosine":
+        return settings.lr * 0.5 * (1.0 + math.cos(math.pi * step / total))
+    return settings.lr
+
+
 def _dataset_entry(root: str, fingerprint: str) -> dict:
     manifest = read_manifest(Path(root))
     return {"dataset": manifest.dataset, "data_seed": manifest.seed, "dataset_fingerprint": fingerprint,
@@ -298,6 +307,8 @@ def train_module(settings: TrainSettings, out: Path, command: str = "", *,
         while state["step"] < per_epoch:
             index = order[state["step"] * settings.batch_size:(state["step"] + 1) * settings.batch_size]
             loss = batches.loss(model, tuple(t[index] for t in batches.tensors))
+            for group in optimiser.param_groups:
+                group["lr"] = learning_rate(settings, done_steps, total)
             optimiser.zero_grad()
             loss.backward()
             torch.nn.utils.clip_grad_norm_(model.parameters(), 5.0)

@@ -16,7 +16,7 @@ pytest.importorskip("safetensors")
 from shopvrb2.baselines.clier import data as clier_data  # noqa: E402
 from shopvrb2.baselines.clier.agent import ClierAgent  # noqa: E402
 from shopvrb2.baselines.clier.checkpoint import SHIPPED, CheckpointError, load_module  # noqa: E402
-from shopvrb2.baselines.clier.train import TrainSettings, train_module  # noqa: E402
+from shopvrb2.baselines.clier.train import TrainSettings, learning_rate, train_module  # noqa: E402
 from shopvrb2.errors import InvalidInputError  # noqa: E402
 from shopvrb2.evaluator.runner import InProcessAgent, run_episode  # noqa: E402
 from shopvrb2.io.dataset import load_episodes  # noqa: E402
@@ -46,6 +46,21 @@ def test_training_is_deterministic_and_resumes_to_the_same_bytes(small_dataset, 
     assert card["dataset_fingerprint"] == settings.fingerprint and card["data_seed"] == 7
     other = train_module(_settings(small_dataset, module, seed=4), tmp_path / "d")
     assert (tmp_path / "d" / module / "model.safetensors").read_bytes() != weights, other["module"]
+
+
+def test_the_cosine_schedule_falls_to_zero_and_resumes_to_the_same_bytes(small_dataset, tmp_path):
+    settings = _settings(small_dataset, "planner", schedule="cosine")
+    assert learning_rate(settings, 0, 10) == settings.lr and learning_rate(settings, 10, 10) == 0.0
+    assert learning_rate(settings, 5, 10) == pytest.approx(settings.lr / 2)
+    assert learning_rate(_settings(small_dataset, "planner"), 9, 10) == settings.lr, "constant by default"
+    card = train_module(settings, tmp_path / "a")
+    assert card["settings"]["schedule"] == "cosine"
+    assert train_module(settings, tmp_path / "b", stop_after=3) is None
+    train_module(settings, tmp_path / "b")
+    weights = (tmp_path / "a" / "planner" / "model.safetensors").read_bytes()
+    assert (tmp_path / "b" / "planner" / "model.safetensors").read_bytes() == weights
+    train_module(_settings(small_dataset, "planner"), tmp_path / "c")
+    assert (tmp_path / "c" / "planner" / "model.safetensors").read_bytes() != weights
 
 
 def test_resume_with_other_settings_is_refused(small_dataset, tmp_path):
