@@ -14,7 +14,7 @@ from shopvrb2.baselines.clier import data as clier_data  # noqa: E402
 from shopvrb2.baselines.clier.agent import GRANT_OF, ClierAgent, parse_gt  # noqa: E402
 from shopvrb2.baselines.clier.checkpoint import SHIPPED, load_module  # noqa: E402
 from shopvrb2.baselines.clier.perception import samples  # noqa: E402
-from shopvrb2.baselines.clier.perception.attributes import ATTRIBUTES  # noqa: E402
+from shopvrb2.baselines.clier.perception.attributes import ATTRIBUTES, CROP, LEGACY_CROP  # noqa: E402
 from shopvrb2.baselines.clier.perception.metrics import recall_at  # noqa: E402
 from shopvrb2.baselines.clier.perception.perceive import Perception  # noqa: E402
 from shopvrb2.baselines.clier.train import TrainSettings, train_module  # noqa: E402
@@ -78,6 +78,10 @@ def test_perception_training_is_deterministic_for_a_seed(small_dataset, tmp_path
     assert weights == (tmp_path / "b" / module / "model.safetensors").read_bytes()
     model, card = load_module(tmp_path / "a" / module, module)
     assert card["dataset_fingerprint"] == settings.fingerprint and card["training_seconds"] > 0
+    if module == "attributes":  # the crop size travels with the head; cards without one are 24-pixel heads
+        assert model.config["crop"] == card["config"]["crop"] == CROP
+        legacy = {k: v for k, v in card["config"].items() if k != "crop"}
+        assert type(model)(**legacy).config["crop"] == LEGACY_CROP
     other = TrainSettings(**{**settings.__dict__, "seed": 4})
     train_module(other, tmp_path / "c")
     assert (tmp_path / "c" / module / "model.safetensors").read_bytes() != weights
@@ -338,6 +342,33 @@ def test_the_held_object_is_never_under_the_gripper(small_dataset, sim, percepti
     assert held.in_gripper and not held.gripper_over
 
 
+def test_the_table_itself_is_never_an_object(small_dataset, sim, perception):
+    """The table's front edge (the rim, level with the top, and the side face under it) was taken for
+    objects on most first keyframes by a width-8 segmentation head trained on 584 scenes (371 phantoms on
+    100 keyframes, which the planner then tried to grasp; the shipped width-12 head makes none). Points of
+    the table's own are no object pixels, while a glass seeing through to the top and the floor seen beyond
+    the back edge stay candidates; and the shipped heads put no detection at the rim."""
+    from shopvrb2.baselines.clier.perception.segmentation import table_itself
+    from shopvrb2.sim.primitives import TABLE_HI, TABLE_LO
+
+    points = np.array([[TABLE_HI[0] - 0.001, 0.0, -0.007],  # the rim row, just under the top's plane
+                       [TABLE_HI[0], 0.1, -0.03],  # the side face
+                       [0.3, 0.2, -0.4],  # a leg
+                       [0.5, 0.0, 0.0],  # the top seen through a glass
+                       [0.5, 0.0, 0.002],  # an object's bottom
+                       [TABLE_LO[0] - 0.2, 0.0, -0.75]], np.float32)  # the floor beyond the back edge
+    assert table_itself(points[None])[0].tolist() == [True, True, True, False, False, False]
+    scenes = load_episodes(small_dataset, "test") + load_episodes(small_dataset, "train")[:4]
+    detections = 0
+    for scene in scenes:
+        scene, observation = _first_frame(sim, scene)
+        found = perception.frame(scene.camera, observation.rgb, observation.depth)
+        detections += len(found)
+        at_rim = [d.pose.position for d in found if d.pose.position[0] > TABLE_HI[0] - 0.05]
+        assert not at_rim, (scene.scene_id, at_rim)  # objects stand at x <= 0.70 (the table's edge: 0.80)
+    assert detections >= 3 * len(scenes)
+
+
 def test_a_component_a_depth_step_cuts_is_split_in_two():
     """Two objects the network's grouping joined (a can seen against the tray behind it): where a depth
     step of more than STEP_M runs through a component and leaves two parts of SPLIT_PIXELS or more, they
@@ -363,23 +394,26 @@ def test_a_component_a_depth_step_cuts_is_split_in_two():
 
 
 def test_a_filter_the_perceived_attributes_miss_takes_the_likeliest_object(small_dataset, sim, perception):
-    """A program whose colour filter selects none of the perceived objects runs once that colour is given to
-    the object the attribute head found likeliest to have it (at least RELABEL_MIN_P); the agent keeps the
-    relabel and counts it; with no object likely enough the program still fails."""
+    """A program whose colour, material or name filter selects none of the perceived objects runs once that
+    value is given to the object the attribute head found likeliest to have it (at least RELABEL_MIN_P);
+    the agent keeps the relabel and counts it; with no object likely enough the program still fails."""
     from shopvrb2.baselines.clier.graph import SceneGraph
     from shopvrb2.baselines.clier.vision import RELABEL_MIN_P
     from shopvrb2.programs import Status, nodes_from_strings
 
-    scene, observation = _first_frame(sim, load_episodes(small_dataset, "train")[0])
-    view = VisionScene(episode_info(scene, "vision", 0, Budgets()), perception, ())
-    graph = SceneGraph(view.objects) if view.states(observation) else None
-    perceived = {o.colour for o in view.objects}
-    p, index, colour = max((q, i, c) for i, d in view.probabilities.items() for c, q in d["colour"].items()
-                           if c not in perceived)
-    assert p >= RELABEL_MIN_P
-    program = nodes_from_strings(["scene", f"filter_colour[{colour}]", "pick_up"])
+    for scene in load_episodes(small_dataset, "train")[:6]:  # a scene where an unseen value is likely enough
+        scene, observation = _first_frame(sim, scene)
+        view = VisionScene(episode_info(scene, "vision", 0, Budgets()), perception, ())
+        graph = SceneGraph(view.objects) if view.states(observation) else None
+        p, index, attribute, value = max(
+            (q, i, a, v) for a in ("colour", "material", "name") for i, d in view.probabilities.items()
+            for v, q in d[a].items() if v not in {getattr(o, a) for o in view.objects})
+        if p >= RELABEL_MIN_P:
+            break
+    assert p >= RELABEL_MIN_P, "no scene of six has an unperceived value the heads find likely enough"
+    program = nodes_from_strings(["scene", f"filter_{attribute}[{value}]", "pick_up"])
     assert graph.run(program).status == Status.FAILURE
-    assert view.relabelled(program, graph.executor_graph()) == [(index, "colour", colour)]
+    assert view.relabelled(program, graph.executor_graph()) == [(index, attribute, value)]
     unlikely = min((max(d["colour"][c] for d in view.probabilities.values()), c) for c in perception.labels["colour"])
     if unlikely[0] < RELABEL_MIN_P:
         assert view.relabelled(nodes_from_strings(["scene", f"filter_colour[{unlikely[1]}]", "pick_up"]),
@@ -389,7 +423,7 @@ def test_a_filter_the_perceived_attributes_miss_takes_the_likeliest_object(small
     agent.program = program
     action = agent.act(observation)
     assert action.kind == "primitive" and agent.stats["relabel"] == 1
-    assert next(o for o in agent.graph.objects if o.index == index).colour == colour
+    assert getattr(next(o for o in agent.graph.objects if o.index == index), attribute) == value
 
 
 def test_an_estimate_with_no_object_there_is_searched_nearer_the_camera(small_dataset, sim, perception):

@@ -56,7 +56,7 @@ class Perception:
             camera = camera.resized(depth.shape[1], depth.shape[0])
         points = world_points(camera, depth)
         instances = segment(self.segmentation, network_input(rgb, depth, points), points, depth)
-        crops = [crop(rgb, depth, points, inst.mask) for inst in instances]
+        crops = [crop(rgb, depth, points, inst.mask, self.attributes.config["crop"]) for inst in instances]
         if not instances:
             return []
         with torch.no_grad():
@@ -73,7 +73,8 @@ class Perception:
             see_through = (attrs["material"] == "glass"
                            or np.mean(points[inst.mask][:, 2] < SEE_THROUGH_M) > SEE_THROUGH_SHARE)
             round_shape = attrs["shape"] in ROUND_SHAPES
-            pose = None if see_through else estimate_pose(points, inst.mask, camera.position[:2] if round_shape else None)
+            pose = None if see_through else (estimate_pose(points, inst.mask, camera.position[:2]) if round_shape
+                                             else c.pose)
             placed_on_table = pose is None
             if pose is None:
                 xy = silhouette_position(camera, inst.mask)

@@ -94,12 +94,11 @@ def estimate_pose(points: np.ndarray, mask: np.ndarray, camera_xy: tuple[float, 
     xyz = points[mask]
     if len(xyz) < 8:
         return None
-    lo, hi = np.percentile(xyz, TRIM, axis=0), np.percentile(xyz, 100 - TRIM, axis=0)
+    lo, hi = np.percentile(xyz, (TRIM, 100 - TRIM), axis=0)
     inside = np.all((xyz >= lo) & (xyz <= hi), axis=1)
     xyz = xyz[inside] if inside.sum() >= 8 else xyz
-    bottom = float(np.percentile(xyz[:, 2], 1))
+    bottom, top = (float(q) for q in np.percentile(xyz[:, 2], (1, 99)))
     bottom = 0.0 if bottom < ON_TABLE_M else bottom
-    top = float(np.percentile(xyz[:, 2], 99))
     height = max(top - bottom, 0.005)
     if camera_xy is not None:  # round: only the near half is seen; the width across the view is the diameter
         view = np.mean(xyz[:, :2], axis=0) - np.asarray(camera_xy)

@@ -1,12 +1,13 @@
 """Instance segmentation: a small encoder-decoder predicting per-pixel class and object boundaries, grouped
 into instances by connected components.
 
-The network (a four-level U-Net, about 60 k parameters) runs at half the frame size on RGB, depth and
-height above the table. Its classes are background, table, robot and object (table and robot are
-predicted so that they can be discarded); a second output marks object pixels that border another object,
-which splits touching or stacked objects. Instances are the connected components of object pixels off
-the boundaries, grown back over the boundary pixels, then brought to full resolution and, unless most of
-the instance sees through to the table (glass), trimmed to pixels standing above the table.
+The network (a four-level U-Net: 64 k parameters at width 8, 143 k at the shipped width 12) runs at half
+the frame size on RGB, depth and height above the table. Its classes are background, table, robot and
+object (table and robot are predicted so that they can be discarded); a second output marks object pixels
+that border another object, which splits touching or stacked objects. Pixels whose point is the table's
+own are never object pixels. Instances are the connected components of object pixels off the boundaries,
+grown back over the boundary pixels, then brought to full resolution and, unless most of the instance
+sees through to the table (glass), trimmed to pixels standing above the table.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from torch import nn
 
 from shopvrb2.baselines.clier.perception.frames import CHANNELS, SCALE
 from shopvrb2.baselines.clier.perception.pose import SEE_THROUGH_SHARE
+from shopvrb2.sim.primitives import TABLE_HI, TABLE_LO
 
 CLASSES = ("background", "table", "robot", "object")
 OBJECT = CLASSES.index("object")
@@ -28,6 +30,7 @@ MIN_PIXELS = 3  # at half resolution
 ABOVE_TABLE_M = 0.003
 STEP_M = 0.12
 SPLIT_PIXELS = 40
+UNDER_TOP_M, RIM_M = 0.008, 0.01  # see table_itself
 
 
 def _block(cin: int, cout: int, stride: int = 1) -> nn.Sequential:
@@ -145,11 +148,22 @@ def split_at_depth_steps(labels: np.ndarray, points: np.ndarray) -> np.ndarray:
     return out
 
 
+def table_itself(points: np.ndarray) -> np.ndarray:
+    """Pixels whose world point is the table's own: under its top over its footprint (its sides and legs), or
+    level with the top along its rim. No object can be there (objects stand on the top, inside the rim;
+    glass sees through to the top, not below it); the table's front edge was taken for objects."""
+    xy, z = points[..., :2], points[..., 2]
+    over = np.all((xy >= TABLE_LO - RIM_M) & (xy <= TABLE_HI + RIM_M), axis=-1)
+    inside = np.all((xy >= TABLE_LO + RIM_M) & (xy <= TABLE_HI - RIM_M), axis=-1)
+    return over & ((z < -UNDER_TOP_M) | (~inside & (z < ABOVE_TABLE_M)))
+
+
 def group(logits: np.ndarray, points: np.ndarray, depth: np.ndarray) -> list[Instance]:
     """Instances from the network's output (len(CLASSES) + 1, h, w) and the full-resolution world points."""
     probs = np.exp(logits[:-1] - logits[:-1].max(0))
     probs /= probs.sum(0)
-    is_object = probs.argmax(0) == OBJECT
+    half = points[SCALE // 2::SCALE, SCALE // 2::SCALE][:probs.shape[1], :probs.shape[2]]
+    is_object = (probs.argmax(0) == OBJECT) & ~table_itself(half)
     core = is_object & (logits[-1] < 0)
     count, labels = cv2.connectedComponents(core.astype(np.uint8), connectivity=4)
     sizes = np.bincount(labels.ravel(), minlength=count)
@@ -159,7 +173,7 @@ def group(logits: np.ndarray, points: np.ndarray, depth: np.ndarray) -> list[Ins
     lut[keep] = np.arange(1, len(keep) + 1)
     labels = lut[labels]
     labels = grow(labels, is_object, steps=3)  # the components back over the boundary pixels
-    labels = split_at_depth_steps(labels, points[SCALE // 2::SCALE, SCALE // 2::SCALE][:labels.shape[0], :labels.shape[1]])
+    labels = split_at_depth_steps(labels, half)
     keep = np.arange(1, labels.max() + 1)
     h, w = depth.shape
     full = cv2.resize(labels.astype(np.uint16), (w, h), interpolation=cv2.INTER_NEAREST).astype(np.int32)

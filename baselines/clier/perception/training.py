@@ -14,6 +14,7 @@ from torch.nn import functional as F
 from shopvrb2.baselines.clier.perception import samples
 from shopvrb2.baselines.clier.perception.attributes import (
     ATTRIBUTES,
+    CROP,
     AttributeNet,
     crop,
     label_space,
@@ -29,6 +30,7 @@ TRAIN_EVERY, VAL_EVERY = 2, 3  # keyframes of one episode change little: every o
 ATTRIBUTE_EVERY = 3  # attributes do not change within an episode at all
 MIN_CROP_PIXELS = 40
 BOUNDARY_WEIGHT = 20.0  # boundary pixels are about 1 % of object pixels
+WIDTH = 12  # the U-Net base width of newly trained segmentation heads (a head's own is in its config)
 PATCH = (64, 96)  # segmentation trains on random patches of the half-resolution frames (fully convolutional)
 
 
@@ -83,7 +85,7 @@ def segmentation_setup(settings) -> tuple[Callable[[], torch.nn.Module], object,
 
     card = {"classes": list(CLASSES), "train_examples": len(x), "val_examples": len(vx),
             "frame_size": [int(x.shape[3] * 2), int(x.shape[2] * 2)]}
-    return (lambda: SegmentationNet(), Batches(tensors, loss, lambda m: segmentation_scores(m, vx, vtruth, vgeometry),
+    return (lambda: SegmentationNet(WIDTH), Batches(tensors, loss, lambda m: segmentation_scores(m, vx, vtruth, vgeometry),
                                                ("val_recall50",)), card)
 
 
@@ -93,7 +95,7 @@ def _attribute_arrays(root: str, split: str, every: int, labels: dict[str, list[
         for i, mask in enumerate(frame.masks):
             if mask.sum() < MIN_CROP_PIXELS:
                 continue
-            c = crop(frame.rgb, frame.depth, frame.points, mask)
+            c = crop(frame.rgb, frame.depth, frame.points, mask, CROP)
             o = frame.objects[i]
             images.append(c.image)
             extras.append(c.extras)
@@ -129,5 +131,5 @@ def attributes_setup(settings) -> tuple[Callable[[], torch.nn.Module], object, d
         return sum(F.cross_entropy(logits[a], y[:, k]) for k, a in enumerate(ATTRIBUTES)) + 5 * F.smooth_l1_loss(out, regression, beta=0.05)
 
     card = {"labels": labels, "train_examples": len(train[0]), "val_examples": len(val[0])}
-    return (lambda: AttributeNet({a: len(labels[a]) for a in ATTRIBUTES}),
+    return (lambda: AttributeNet({a: len(labels[a]) for a in ATTRIBUTES}, crop=CROP),
             Batches(train, loss, lambda m: attribute_scores(m, val), ("val_min_accuracy",)), card)
