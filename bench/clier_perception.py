@@ -10,6 +10,9 @@ DIR's dataset (``CHECKPOINT/DATASET/`` where the checkpoint has one).
   benchmark may): recall at IoU 0.5 and COCO mask AP of the segmentation; attribute accuracy of the
   predicted instances matched to a ground-truth mask (IoU >= 0.5); median position error (m) and yaw
   error (degrees, non-round objects, modulo the box's symmetry) of objects not in the gripper.
+- ``first_keyframes``: on the first keyframe the evaluator sends in each of the first N test episodes of
+  DIR2 (the frames the tracks start from): objects missed and extra detections, matching detections to
+  objects by x-y position within 6 cm (Hungarian, as the tracker would), and matched objects misnamed.
 - ``latency``: the vision agent's ``act`` per keyframe on one core (perception, tracking, executor,
   planner), replayed over test keyframes; median and 90th percentile (ms), wall clock and the process's
   CPU time (one torch thread: the CPU time is the single-core cost even on a loaded machine, whose 1-minute
@@ -93,6 +96,40 @@ def perception_figures(root: Path, perception: Perception, every: int) -> dict:
             "yaw_error_deg": {"median": statistics.median(yaw), "p90": float(np.percentile(yaw, 90)), "n": len(yaw)}}
 
 
+def first_keyframe_figures(root: Path, perception: Perception, episodes: int) -> dict:
+    """Missed objects, extra detections and misnamed objects on the first evaluation keyframe of each episode."""
+    from scipy.optimize import linear_sum_assignment
+
+    from shopvrb2.evaluator.evaluate import episode_seed, worker_simulation
+    from shopvrb2.generators.demonstrations import KeyframeCamera
+    from shopvrb2.io.dataset import load_episodes
+
+    scenes = load_episodes(root, "test", images=False)[:episodes]
+    sim = worker_simulation(scenes[0].dataset)
+    camera = KeyframeCamera(sim, 320, 240)
+    missed, extra, misnamed, objects = Counter(), 0, 0, 0
+    try:
+        for scene in scenes:
+            sim.reset(scene, episode_seed(0, scene.index))
+            found = perception.frame(scene.camera.resized(320, 240), *camera.frames())
+            truth = np.array([o.position[:2] for o in scene.objects])
+            seen = np.array([d.pose.position[:2] for d in found]).reshape(-1, 2)
+            cost = np.linalg.norm(truth[:, None] - seen[None], axis=2)
+            rows, columns = linear_sum_assignment(cost) if len(seen) else ((), ())
+            matched = {i: j for i, j in zip(rows, columns, strict=True) if cost[i, j] < 0.06}
+            objects += len(truth)
+            extra += len(found) - len(matched)
+            for i, o in enumerate(scene.objects):
+                if i not in matched:
+                    missed[o.name] += 1
+                else:
+                    misnamed += found[matched[i]].attributes["name"] != o.name
+    finally:
+        camera.close()
+    return {"episodes": len(scenes), "objects": objects, "missed": sum(missed.values()),
+            "missed_by_name": dict(missed), "extra_detections": extra, "misnamed": misnamed}
+
+
 def latency_figures(root: Path, folder: Path, every: int, dataset: str) -> dict:
     """The agent's act() per keyframe on one core, over test keyframes (each episode replayed in order)."""
     from shopvrb2.io.dataset import load_episodes
@@ -143,7 +180,9 @@ def main() -> None:
     parser.add_argument("--parts", default="perception,latency,closed_loop")
     parser.add_argument("--seeds", default="0", help="closed_loop: evaluation seeds, a comma list (one run each)")
     parser.add_argument("--out", type=Path, default=Path("/tmp/clier-perception-bench"))
+    parser.add_argument("--tag", default="", help="suffix of the result keys written (e.g. the heads compared)")
     args = parser.parse_args()
+    tag = f"_{args.tag}" if args.tag else ""
     torch.set_num_threads(1)
     dataset = read_manifest(args.data).dataset
     seeds = [int(s) for s in args.seeds.split(",")]
@@ -153,34 +192,40 @@ def main() -> None:
     parts = args.parts.split(",")
     command = (f"python bench/clier_perception.py --data {args.data} --eval-data {args.eval_data} "
                f"--episodes {args.episodes} --every {args.every} --workers {args.workers} --parts {args.parts}"
-               + (f" --seeds {args.seeds}" if args.seeds != "0" else ""))
+               + (f" --seeds {args.seeds}" if args.seeds != "0" else "")
+               + (f" --checkpoint {args.checkpoint}" if args.checkpoint != SHIPPED else "")
+               + (f" --tag {args.tag}" if args.tag else ""))
     folders = {m: perception_folder(args.checkpoint, dataset, m) for m in ("segmentation", "attributes")}
-    results["training"] = {m: {"folder": str(folders[m].relative_to(args.checkpoint)), **{
+    results[f"training{tag}"] = {m: {"folder": str(folders[m].relative_to(args.checkpoint)), **{
         k: read_card(folders[m]).get(k) for k in ("training_seconds", "val_metrics", "parameters", "command",
                                                   "train_examples", "dataset", "dataset_fingerprint")}}
                            for m in ("segmentation", "attributes")}
-    if "perception" in parts or "latency" in parts:
+    if {"perception", "latency", "first_keyframes"} & set(parts):
         seg, _ = load_module(folders["segmentation"], "segmentation")
         att, card = load_module(folders["attributes"], "attributes")
         perception = Perception(seg, att, card["labels"])
     if "perception" in parts:
-        results["perception"] = {"command": command, **perception_figures(args.data, perception, args.every)}
-        print(json.dumps(results["perception"], indent=1))
+        results[f"perception{tag}"] = {"command": command, **perception_figures(args.data, perception, args.every)}
+        print(json.dumps(results[f"perception{tag}"], indent=1))
+    if "first_keyframes" in parts:
+        results[f"first_keyframes_{args.episodes}{tag}"] = {
+            "command": command, **first_keyframe_figures(args.eval_data, perception, args.episodes)}
+        print(results[f"first_keyframes_{args.episodes}{tag}"])
     if "latency" in parts:
-        results["latency_one_core"] = {"command": command, **latency_figures(args.data, args.checkpoint, args.every,
-                                                                            dataset)}
-        print(results["latency_one_core"])
+        results[f"latency_one_core{tag}"] = {"command": command, **latency_figures(args.data, args.checkpoint,
+                                                                                 args.every, dataset)}
+        print(results[f"latency_one_core{tag}"])
     if "closed_loop" in parts and seeds == [0]:
-        results[f"closed_loop_{args.episodes}"] = {"command": command, **closed_loop(
+        results[f"closed_loop_{args.episodes}{tag}"] = {"command": command, **closed_loop(
             args.eval_data, args.checkpoint, args.episodes, args.workers, args.out)}
-        print(json.dumps(results[f"closed_loop_{args.episodes}"], indent=1))
+        print(json.dumps(results[f"closed_loop_{args.episodes}{tag}"], indent=1))
     elif "closed_loop" in parts:
         runs = {str(s): closed_loop(args.eval_data, args.checkpoint, args.episodes, args.workers, args.out, s)
                 for s in seeds}
         mean = {label: statistics.mean(r[label]["success"] for r in runs.values())
                 for label in ("learned", "gt_pose_attributes")}
-        results[f"closed_loop_{args.episodes}_seeds"] = {"command": command, "seeds": runs, "mean_success": mean}
-        print(json.dumps(results[f"closed_loop_{args.episodes}_seeds"], indent=1))
+        results[f"closed_loop_{args.episodes}_seeds{tag}"] = {"command": command, "seeds": runs, "mean_success": mean}
+        print(json.dumps(results[f"closed_loop_{args.episodes}_seeds{tag}"], indent=1))
     RESULTS.mkdir(exist_ok=True)
     tmp = path.with_suffix(".tmp")
     tmp.write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
