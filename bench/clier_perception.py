@@ -106,12 +106,13 @@ def first_keyframe_figures(root: Path, perception: Perception, episodes: int) ->
 
     scenes = load_episodes(root, "test", images=False)[:episodes]
     sim = worker_simulation(scenes[0].dataset)
-    camera = KeyframeCamera(sim, 320, 240)
+    size = EvaluationConfig(agent="clier", root=str(root)).frame_size  # the frames the evaluator sends
+    camera = KeyframeCamera(sim, *size)
     missed, extra, misnamed, objects = Counter(), 0, 0, 0
     try:
         for scene in scenes:
             sim.reset(scene, episode_seed(0, scene.index))
-            found = perception.frame(scene.camera.resized(320, 240), *camera.frames())
+            found = perception.frame(scene.camera.resized(*size), *camera.frames())
             truth = np.array([o.position[:2] for o in scene.objects])
             seen = np.array([d.pose.position[:2] for d in found]).reshape(-1, 2)
             cost = np.linalg.norm(truth[:, None] - seen[None], axis=2)

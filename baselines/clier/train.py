@@ -21,6 +21,7 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import torch
@@ -64,7 +65,7 @@ class TrainSettings:
     epochs: int = 30
     batch_size: int = 64
     lr: float = 2e-3
-    schedule: str = "constant"  # or "cosine": the learning rate falls from ``lr`` to 0 over the run
+    schedule: Literal["constant", "cosine"] = "constant"  # cosine: the learning rate falls from ``lr`` to 0
     threads: int = 1
     save_every: int = 50
     resample: bool = True  # program: add instructions re-drawn from the templates for the train scenes
@@ -259,6 +260,8 @@ def learning_rate(settings: TrainSettings, step: int, total: int) -> float:
     """The learning rate of step ``step`` (0-based) of ``total``: constant, or a cosine from ``lr`` to 0."""
     if settings.schedule == "cosine":
         return settings.lr * 0.5 * (1.0 + math.cos(math.pi * step / total))
+    if settings.schedule != "constant":
+        raise ValueError(f"unknown learning-rate schedule {settings.schedule!r}: use constant or cosine")
     return settings.lr
 
 
