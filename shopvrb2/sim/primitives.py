@@ -87,6 +87,7 @@ FINGER_RIM_CLEARANCE = 0.006  # m above the top of an object a lowering finger i
 REST_SPEED = 0.005  # m/s: an object moving slower than this (its origin, and its rim turning) is at rest
 RELEASE_QUIET_STEPS = 2  # control steps everything stays at rest for before a released object counts as put down
 CLOSE_STEPS = 24  # control steps; the fingers settle on an object in 5-10, on a thin rim in up to 20
+CENTRE_STEPS = 24  # control steps at most that a close touching with one pad pushes on (_centre_on_pads)
 SQUEEZE_CONTACT_STEPS = 40  # control steps a squeeze waits at each force for both pads to touch
 BUDGET = {"move": 500, "approach": 300, "lift": 120, "lower": 200}
 TABLE_LO = np.array([TABLE_CENTER_X - TABLE_SIZE[0] / 2, -TABLE_SIZE[1] / 2])
@@ -550,13 +551,37 @@ def _collided(sim: Simulation, i: int, grasp, budget: _Budget) -> PrimitiveResul
     return _fail("collision", budget.used)
 
 
+def _one_pad_touches(sim: Simulation) -> bool:
+    """Whether exactly one finger pad touches an object (a grasp closed off the object's centre)."""
+    pairs = sim.touching()
+    pads = [sim.contacts_of(i, pairs) & {FINGER_1, FINGER_2} for i in range(sim.count)]
+    return any(len(p) == 1 for p in pads) and not any(len(p) == 2 for p in pads)
+
+
+def _centre_on_pads(sim: Simulation) -> int:
+    """Close on under force control, as the Panda's grasp action does, for ``CENTRE_STEPS``: the finger
+    servos stop pushing where their set-point is reached, so a pad on a wall off the grasp's centre (a rim
+    grasp planned from an estimate a few millimetres off) leaves the other pad short of it; the
+    force-controlled pad pushes the wall to it. A fixed time, as the close's own (the steps are reported);
+    the servo's grip force is restored. Returns the control steps used."""
+    robot = sim.robot
+    force = robot.grip_force()
+    robot.set_grip_force(force, exact=True)
+    steps = robot.actuate_gripper(True, budget=CENTRE_STEPS, min_steps=CENTRE_STEPS)
+    robot.set_grip_force(force)
+    return steps
+
+
 def close_gripper(sim: Simulation, action: Action) -> PrimitiveResult:
     """Close the fingers with the grip force for a fixed time (``CLOSE_STEPS``, longer only in the rare grasp
-    that has not settled by then); fails with ``grasp_missed`` if nothing ends up between them. The fixed
-    time matters: how long the fingers take to settle depends on the object's mass (its contact spring
-    follows MuJoCo's regulariser), and the step count is reported to the agent."""
+    that has not settled by then); where one pad alone touches an object, push on under force control for
+    ``CENTRE_STEPS`` more (:func:`_centre_on_pads`); fails with ``grasp_missed`` if nothing ends up between
+    them. The fixed times matter: how long the fingers take to settle depends on the object's mass (its
+    contact spring follows MuJoCo's regulariser), and the step count is reported to the agent."""
     steps = sim.robot.actuate_gripper(True, min_steps=CLOSE_STEPS)
     sim.robot.hold(2)
+    if sim.held_object() is None and _one_pad_touches(sim):
+        steps += _centre_on_pads(sim)
     if sim.held_object() is None:
         grasp = sim.grasps.get(action.target)
         if grasp is not None:  # like a collision: the next approach of the target tries another grasp

@@ -39,6 +39,46 @@ def test_grasp_holds_through_a_move_and_weigh_reads_the_mass(sim):
     assert sim.pose(0)[0][1] < 0 < sim.pose(1)[0][1]
 
 
+def _approach_from(sim, scene, inward: float) -> None:
+    """Reset ``scene`` and approach object 0 from an estimate ``inward`` m off its origin, away from the wall
+    its rim grasp takes (so the planned grip point lies that far inside the wall)."""
+    from shopvrb2.evaluator.runner import estimate_to_pose
+    from shopvrb2.records import TargetEstimate
+
+    sim.reset(scene, seed=4)
+    truth, (lo, hi) = sim.pose(0)[0], sim.aabb(0)
+    assert act(sim, "approach", 0).success
+    towards = (sim.grasps[0].position[:2] - truth[:2]) / np.linalg.norm(sim.grasps[0].position[:2] - truth[:2])
+    sim.reset(scene, seed=4)
+    shifted = (truth[0] - inward * towards[0], truth[1] - inward * towards[1], truth[2])
+    sim.estimates[0] = estimate_to_pose(TargetEstimate(position=shifted, size=tuple(hi - lo), category="glass"))
+    assert act(sim, "approach", 0).success
+    sim.estimates.clear()
+
+
+@pytest.mark.parametrize("model", ["glass4", "wine_glass1"])
+def test_a_rim_grasp_planned_off_centre_still_takes_the_wall(sim, model, monkeypatch):
+    """A rim grasp planned 12 mm inside the wall (an estimate that far off) leaves the wall off the fingers'
+    centre: the servo stalls the pad on it short of its set-point and the other pad closes on nothing (the
+    miss without the force-controlled push); with it both pads hold the wall and the lift succeeds. A grasp
+    planned from the truth never takes the push."""
+    from shopvrb2.sim import primitives
+
+    scene = hand_built_scene([dict(model=model, material="glass", weight_g=200.0, xy=(0.5, 0.0))])
+    centre, pushes = primitives._centre_on_pads, []
+    monkeypatch.setattr(primitives, "_centre_on_pads", lambda s: 0)
+    _approach_from(sim, scene, 0.012)
+    assert act(sim, "close_gripper").reason == "grasp_missed"
+    monkeypatch.setattr(primitives, "_centre_on_pads", lambda s: pushes.append(1) or centre(s))
+    _approach_from(sim, scene, 0.012)
+    assert act(sim, "close_gripper").success and pushes == [1]
+    assert act(sim, "lift").success and sim.is_raised(0)
+    sim.reset(scene, seed=4)
+    for primitive in ("approach", "close_gripper", "lift"):
+        assert act(sim, primitive, 0).success
+    assert pushes == [1]
+
+
 def test_lower_onto_another_object_ends_resting_on_it(sim):
     scene = hand_built_scene([dict(model="mug2", material="ceramic", weight_g=96.0, xy=(0.45, 0.12)),
                               dict(model="plate1", material="ceramic", weight_g=288.0, xy=(0.55, -0.12))])
