@@ -4,9 +4,11 @@ Each keyframe, :class:`VisionScene` turns perception (or, under the ``poses`` / 
 ground truth they open) into ``VisibleObject``s (fixed at the first keyframe) and ``ObjectState``s, so that
 the program executor and the planner run unchanged. What the state track reports as flags comes from the
 agent's own action history and geometry: ``approached`` after a successful approach, held after a successful
-close, ``raised`` after a lift, ``gripper_over`` from the grip site above the perceived box (over its
-footprint and higher than its top, as the simulator's flag; never for the held object, whose grip site is
-between the fingers, inside it, however its perceived height errs), contacts from the perceived boxes (one on
+close (the approached object, else the one at the grip site: a close after an approach that answered a
+collision can still take the object, and its weight must attach to it), ``raised`` after a lift,
+``gripper_over`` from the grip site above the perceived box (over its footprint and higher than its top, as
+the simulator's flag; never for the held object, whose grip site is between the fingers, inside it, however
+its perceived height errs), contacts from the perceived boxes (one on
 the other, or one's bottom inside the other's height: a container); after a successful lower the held object's
 bottom is at its support's top; after a move over an object with one held, the held object is where the
 controller puts it (its origin over the target's estimate). Measurements attach to the held object's track.
@@ -54,6 +56,7 @@ from shopvrb2.sim.simulation import support_height
 
 ON_TABLE_M, CONTACT_M = 0.012, 0.015
 WITHIN_AREA = 1.5  # see VisionScene._holder
+GRIPPED_MARGIN_M = 0.02  # see VisionScene._gripped
 #: a round object's yaw turn (sent as 0: its pose from one view has none) per grasp that dropped it
 RETRY_TURN = np.pi / 2
 #: metres nearer the camera along the line of sight, for the estimates after the 1st, 2nd, ... move or
@@ -103,6 +106,7 @@ class VisionScene:
         self.stiffness: dict[int, float] = {}
         self.approached: int | None = None
         self.raised = False
+        self.put_down = False  # the last primitive was a successful lower
         self.poses: list[Pose] = []
         self.misses: dict[int, int] = {}  # missed grasps per object
         self.not_there: dict[int, int] = {}  # moves or approaches to it that found no object there, per object
@@ -184,6 +188,7 @@ class VisionScene:
         if action is None or result is None:
             return
         name = action.primitive
+        put_down, self.put_down = self.put_down, name == "lower" and result.success
         if name in ("move", "approach") and result.reason == "bad_target" and action.estimate is not None:
             self._not_there(action.estimate)
         if name == "approach":
@@ -193,10 +198,10 @@ class VisionScene:
             self.misses[self.approached] = self.misses.get(self.approached, 0) + 1
         if result.reason == "object_dropped" and self.tracker.held is not None:
             self.drops[self.tracker.held] = self.drops.get(self.tracker.held, 0) + 1
-        if name == "close_gripper" and result.success and self.approached is not None:
-            self.tracker.grasp(self.approached, observation.robot.eef_position)
+        if name == "close_gripper" and result.success:
+            self.tracker.grasp(self._gripped(observation), observation.robot.eef_position)
         elif name == "open_gripper" or result.reason in ("object_dropped", "nothing_held"):
-            self.tracker.grasp(None, observation.robot.eef_position)
+            self.tracker.grasp(None, observation.robot.eef_position, placed=name == "open_gripper" and put_down)
             self.raised = False
         if name == "move" and result.success and action.estimate is not None:  # the carried object is over it
             self.tracker.carried_over(action.estimate.position[:2], observation.robot.eef_position)
@@ -209,6 +214,17 @@ class VisionScene:
         self.approached = None
         if result.measured and result.value is not None and self.tracker.held is not None:
             (self.weight if result.measured == "weight" else self.stiffness)[self.tracker.held] = result.value
+
+    def _gripped(self, observation: Observation) -> int | None:
+        """The object a successful close took: the approached one, else (the approach before it answered a
+        collision or ``bad_target``, yet the hand stopped at an object) the object whose perceived footprint,
+        grown by ``GRIPPED_MARGIN_M``, holds the grip site, nearest first; None where none does."""
+        if self.approached is not None:
+            return self.approached
+        eef = np.asarray(observation.robot.eef_position[:2])
+        near = [(float(np.linalg.norm(np.asarray(p.position[:2]) - eef)), i) for i, p in enumerate(self.poses)
+                if np.all(eef >= p.aabb[0][:2] - GRIPPED_MARGIN_M) and np.all(eef <= p.aabb[1][:2] + GRIPPED_MARGIN_M)]
+        return min(near)[1] if near else None
 
     def _not_there(self, estimate: TargetEstimate) -> None:
         """The controller found no object where ``estimate`` puts one: the next estimates of that object are
@@ -243,8 +259,10 @@ class VisionScene:
     def _resting(self, poses: list[Pose]) -> list[Pose]:
         """Objects not held rest on something: a perceived bottom above the highest perceived top under its
         footprint (the table's 0 where none is) goes down to it (the lowest points seen of a tall object can
-        lie above its base, which the grasp height is planned from), unless it lies inside another's height
-        (a container's box is not its floor; see :func:`_stacked`). One that stands in a larger object though
+        lie above its base, which the grasp height is planned from), unless its centre is over another's
+        footprint and its bottom inside that one's height (a container's box is not its floor; see
+        :func:`_stacked`; a thermos whose base a box in front hides, its box a few millimetres into the box's,
+        stood 3 cm in the air and every grasp of it missed). One that stands in a larger object though
         level with its bottom (:meth:`_holder`) is raised ``ON_TABLE_M`` above that bottom, off the table, and
         touches it."""
         boxes = [p.aabb for p in poses]
@@ -253,7 +271,9 @@ class VisionScene:
             lo, hi = boxes[i]
             others = [b for j, b in enumerate(boxes) if j != i and j != self.tracker.held]
             support = support_height(others, lo, hi)
-            inside = any(_overlap(boxes[i], b) and b[0][2] + CONTACT_M < lo[2] < b[1][2] for b in others)
+            centre = np.asarray(pose.position[:2])
+            inside = any(np.all(b[0][:2] <= centre) and np.all(centre <= b[1][:2]) and b[0][2] + CONTACT_M < lo[2] < b[1][2]
+                         for b in others)
             if i != self.tracker.held and pose.position[2] > support and not inside:
                 pose = Pose((pose.position[0], pose.position[1], support), pose.yaw, pose.size)
             out.append(pose)

@@ -243,6 +243,43 @@ def test_the_tracker_keeps_an_object_that_is_only_partly_seen(small_dataset, sim
     assert tracker.update([*others, moved(detection, 0.05, part)], eef)[big.index].pose.position[0] == pytest.approx(start[0] + 0.05)
 
 
+def test_an_object_put_down_is_looked_for_where_it_was_put(small_dataset, sim, perception):
+    """Released after a successful lower, a track takes a sighting only within PLACED_GATE_M of where it
+    was put, and until it is grasped again its sightings move it in x-y only (a bowl set in another is seen
+    as one object with it, at the lower one's height); a drop leaves it loose for any sighting."""
+    from dataclasses import replace
+
+    from shopvrb2.baselines.clier.perception.pose import Pose
+    from shopvrb2.baselines.clier.perception.tracking import GATE_M, PLACED_GATE_M, Tracker
+
+    scene, observation = _first_frame(sim, load_episodes(small_dataset, "train")[0])
+    found = perception.frame(scene.camera, observation.rgb, observation.depth)
+    eef = observation.robot.eef_position
+    big = max(found, key=lambda d: int(d.mask.sum()))
+
+    def sighted(dx, z):
+        p = big.pose
+        return replace(big, see_through=False, pose=Pose((p.position[0] + dx, p.position[1], z), p.yaw, p.size))
+
+    others = [d for d in found if d is not big]
+    for placed in (True, False):
+        tracker = Tracker()
+        index = next(t.index for t in tracker.update(found, eef) if t.area == int(big.mask.sum()))
+        start = tracker.tracks[index].pose.position
+        tracker.grasp(index, eef)
+        tracker.lowered_to(start[2] + 0.05, eef)  # put down 5 cm up, on something
+        put = tracker.update(others, eef)[index].pose.position
+        tracker.grasp(None, eef, placed=placed)
+        far = (PLACED_GATE_M + GATE_M) / 2
+        after = tracker.update([*others, sighted(far, 0.0)], eef)[index].pose.position
+        assert (after == put) == placed
+        if placed:
+            near = tracker.update([*others, sighted(PLACED_GATE_M / 2, 0.0)], eef)[index].pose.position
+            assert near[0] == pytest.approx(big.pose.position[0] + PLACED_GATE_M / 2) and near[2] == put[2]
+            tracker.grasp(index, eef)
+            assert not tracker.tracks[index].placed
+
+
 def test_a_missed_grasp_makes_the_next_approach_search_around_the_estimate(small_dataset, sim, perception):
     """After close_gripper reports ``grasp_missed``, the approached object's estimates are shifted by the
     retry offsets (never the identical estimate again from the same view), and the agent counts them."""
@@ -301,7 +338,8 @@ def test_a_round_object_dropped_from_its_grasp_is_approached_turned(small_datase
 
 def test_objects_not_held_rest_on_what_is_under_them(small_dataset):
     """A perceived bottom above the highest top under the footprint goes down to it (the table's 0 where
-    nothing is under it); one inside a container's height stays (and touches the container)."""
+    nothing is under it); one whose centre is over a container, inside its height, stays (and touches the
+    container); one whose box merely grazes a box beside it goes down to the table."""
     from shopvrb2.baselines.clier.perception.pose import Pose
     from shopvrb2.baselines.clier.vision import _stacked
 
@@ -312,8 +350,10 @@ def test_objects_not_held_rest_on_what_is_under_them(small_dataset):
     alone = Pose((0.6, 0.2, 0.03), 0.0, (0.06, 0.06, 0.19))  # a tall object whose base was not seen
     bowl = Pose((0.6, -0.2, 0.0), 0.0, (0.15, 0.15, 0.064))
     can_in_bowl = Pose((0.6, -0.2, 0.03), 0.0, (0.06, 0.06, 0.12))
-    rested = view._resting([board, on_board, alone, bowl, can_in_bowl])
-    assert [p.position[2] for p in rested] == pytest.approx([0.0, 0.02, 0.0, 0.0, 0.03])
+    box = Pose((0.4, -0.25, 0.0), 0.0, (0.2, 0.1, 0.07))
+    behind_box = Pose((0.27, -0.25, 0.032), 0.0, (0.064, 0.064, 0.19))  # its base hidden by the box; boxes 2 mm into each other
+    rested = view._resting([board, on_board, alone, bowl, can_in_bowl, box, behind_box])
+    assert [p.position[2] for p in rested] == pytest.approx([0.0, 0.02, 0.0, 0.0, 0.03, 0.0, 0.0])
     assert _stacked(0.03, 0.15, 0.0, 0.064) and _stacked(0.02, 0.12, 0.0, 0.02)
     assert not _stacked(0.0, 0.1, 0.0, 0.2)  # side by side on the table
 
@@ -340,6 +380,34 @@ def test_the_held_object_is_never_under_the_gripper(small_dataset, sim, percepti
     view.states(at(float(hi[2]) + 0.05, primitive("approach", estimate=view.estimate(0)), PrimitiveResult(success=True)))
     held = view.states(at(float(hi[2]) + 0.05, primitive("close_gripper"), PrimitiveResult(success=True)))[0]
     assert held.in_gripper and not held.gripper_over
+
+
+def test_a_close_after_a_failed_approach_holds_what_is_at_the_grip_site(small_dataset, sim, perception):
+    """An approach that answered a collision leaves no approached object, yet the close after it can take
+    the object the hand stopped at: the agent holds the object whose footprint holds the grip site, and the
+    weight measured next attaches to it (it was measured and lost before)."""
+    from shopvrb2.evaluator.protocol import primitive
+    from shopvrb2.records import PrimitiveResult
+
+    scene, observation = _first_frame(sim, load_episodes(small_dataset, "train")[0])
+    view = VisionScene(episode_info(scene, "vision", 0, Budgets()), perception, ())
+    states = view.states(observation)
+    target = len(states) - 1
+    centre = (np.asarray(states[target].aabb_min) + np.asarray(states[target].aabb_max)) / 2
+    robot = observation.robot.model_copy(update={"eef_position": (float(centre[0]), float(centre[1]), float(centre[2]))})
+    steps = [(primitive("approach", estimate=view.estimate(target)), PrimitiveResult(success=False, reason="collision")),
+             (primitive("close_gripper"), PrimitiveResult(success=True)),
+             (primitive("lift"), PrimitiveResult(success=True)),
+             (primitive("weigh"), PrimitiveResult(success=True, measured="weight", value=123.0))]
+    for action, result in steps:
+        states = view.states(observation.model_copy(update={"robot": robot, "last_action": action, "result": result}))
+    assert view.tracker.held == target and states[target].in_gripper and states[target].weight_g == 123.0
+    far = observation.robot.model_copy(update={"eef_position": (0.0, 0.9, 0.5)})  # over no object: nothing held
+    view = VisionScene(episode_info(scene, "vision", 0, Budgets()), perception, ())
+    view.states(observation)
+    view.states(observation.model_copy(update={"robot": far, "last_action": primitive("close_gripper"),
+                                               "result": PrimitiveResult(success=True)}))
+    assert view.tracker.held is None
 
 
 def test_the_table_itself_is_never_an_object(small_dataset, sim, perception):

@@ -10,7 +10,10 @@ moved, and not ``MERGED_M`` taller than the track was when first taken since it 
 object carried over it, hides part of it or merges with it; such a sighting would move the object where it
 is not; against the last sighting's height instead, a bowl set on a tray grew the tray 3 cm at a time).
 After a release or a drop, the track is loose: its next sighting that is not a fragment is taken whatever it
-looks like. A track can be shifted (:meth:`Tracker.shift`): its sightings are then taken that far from where
+looks like; after a release where the agent put the object down (a successful lower), within ``PLACED_GATE_M``
+of where it was put only, and until it is grasped again its sightings move it in x-y only, at the height the
+put-down gave it (a bowl set in another looks like one object with it: the wider gate gave the released
+bowl's track a detection 10 cm off, beside the stack, and the stack's sighting put it back on the table). A track can be shifted (:meth:`Tracker.shift`): its sightings are then taken that far from where
 perception puts them, until the object is released. A see-through object is placed from its silhouette as
 if it stood on the table; its sightings then move the track in x-y only, and it keeps the height the agent's
 own actions gave it (a glass bowl lowered into another stays in it, where its next sighting would put it on
@@ -33,6 +36,7 @@ from shopvrb2.baselines.clier.perception.perceive import Detection
 from shopvrb2.baselines.clier.perception.pose import Pose
 
 GATE_M = 0.10
+PLACED_GATE_M = 0.05  # a track released where the agent put it down (see the module docstring)
 MIN_NEW_PIXELS = 80  # an object of the scene is seen whole at the first keyframe; smaller blobs are fragments
 NAME_COST_M = 0.05
 WHOLE_SHARE = 0.6
@@ -56,6 +60,7 @@ class Track:
     probabilities: dict[str, dict[str, float]] = field(default_factory=dict)  # of the attributes' sighting
     offset: tuple[float, float] = (0.0, 0.0)  # x-y added to its sightings (see Tracker.shift)
     whole_height: float = 0.0  # its height when first taken since it last moved (the merged test's reference)
+    placed: bool = False  # released where the agent put it down, not grasped since (see the module docstring)
 
 
 def _moved(pose: Pose, delta) -> Pose:
@@ -72,9 +77,10 @@ def _unsure_fragment(detection: Detection) -> bool:
     return int(detection.mask.sum()) < UNSURE_PIXELS and confidence < UNSURE_CONFIDENCE
 
 
-def _kept_height(detection: Detection, pose: Pose) -> Pose:
-    """The detection's pose, at ``pose``'s height where the detection's is not measured (see-through)."""
-    if not detection.see_through:
+def _kept_height(detection: Detection, pose: Pose, placed: bool) -> Pose:
+    """The detection's pose, at ``pose``'s height where the detection's is not measured (see-through) or the
+    agent's own put-down knows it better (``placed``)."""
+    if not (detection.see_through or placed):
         return detection.pose
     x, y, _ = detection.pose.position
     return Pose((x, y, pose.position[2]), detection.pose.yaw, detection.pose.size)
@@ -92,11 +98,14 @@ class Tracker:
         """Begin with known objects (index = list position) instead of the first keyframe's detections."""
         self.tracks = [Track(i, p, dict(a), 0) for i, (p, a) in enumerate(zip(poses, attributes, strict=True))]
 
-    def grasp(self, index: int | None, eef: tuple[float, float, float]) -> None:
-        """The gripper took ``index`` (None: released; what it held is loose)."""
+    def grasp(self, index: int | None, eef: tuple[float, float, float], placed: bool = False) -> None:
+        """The gripper took ``index`` (None: released; what it held is loose, ``placed`` where it was put down)."""
         if self.held is not None and self.held != index and self.held < len(self.tracks):
             self.tracks[self.held].whole_area = 0
             self.tracks[self.held].offset = (0.0, 0.0)
+            self.tracks[self.held].placed = placed and index is None
+        if index is not None and index < len(self.tracks):
+            self.tracks[index].placed = False
         self.held = index
         known = index is not None and index < len(self.tracks)
         self._grip = np.asarray(self.tracks[index].pose.position) - np.asarray(eef) if known else None
@@ -148,22 +157,24 @@ class Tracker:
                            for i, d in enumerate(ordered)]
             return self.tracks
         cost = np.full((len(self.tracks), max(1, len(detections))), 1e3)
+        distance = cost.copy()
         for i, track in enumerate(self.tracks):
             predicted = self._predicted(track, eef)
             for j, d in enumerate(detections):
-                distance = float(np.linalg.norm(predicted[:2] - np.asarray(d.pose.position[:2])))
-                cost[i, j] = distance + (NAME_COST_M if d.attributes.get("name") != track.attributes.get("name") else 0.0)
+                distance[i, j] = float(np.linalg.norm(predicted[:2] - np.asarray(d.pose.position[:2])))
+                cost[i, j] = distance[i, j] + (NAME_COST_M if d.attributes.get("name") != track.attributes.get("name") else 0.0)
         matched = set()
         if detections:
             for i, j in zip(*linear_sum_assignment(cost), strict=True):
-                if cost[i, j] <= GATE_M + NAME_COST_M:
+                placed_loose = self.tracks[i].placed and self.tracks[i].whole_area == 0
+                if cost[i, j] <= GATE_M + NAME_COST_M and not (placed_loose and distance[i, j] > PLACED_GATE_M):
                     matched.add(i)
                     track, d = self.tracks[i], detections[j]
                     track.seen = True
                     if self._whole(track, d):
                         if track.whole_area == 0:  # loose: this sighting is the new reference
                             track.whole_height = float(d.pose.size[2])
-                        track.pose = _moved(_kept_height(d, track.pose), track.offset)
+                        track.pose = _moved(_kept_height(d, track.pose, track.placed), track.offset)
                         track.whole_area = max(track.whole_area, int(d.mask.sum()))
                     if d.mask.sum() > track.area:
                         track.attributes, track.area = dict(d.attributes), int(d.mask.sum())
