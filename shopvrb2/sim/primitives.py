@@ -87,7 +87,7 @@ FINGER_RIM_CLEARANCE = 0.006  # m above the top of an object a lowering finger i
 REST_SPEED = 0.005  # m/s: an object moving slower than this (its origin, and its rim turning) is at rest
 RELEASE_QUIET_STEPS = 2  # control steps everything stays at rest for before a released object counts as put down
 CLOSE_STEPS = 24  # control steps; the fingers settle on an object in 5-10, on a thin rim in up to 20
-CENTRE_STEPS = 24  # control steps at most that a close touching with one pad pushes on (_centre_on_pads)
+CENTRE_STEPS = 24  # control steps a close touching with one pad pushes on for (_centre_on_pads)
 SQUEEZE_CONTACT_STEPS = 40  # control steps a squeeze waits at each force for both pads to touch
 BUDGET = {"move": 500, "approach": 300, "lift": 120, "lower": 200}
 TABLE_LO = np.array([TABLE_CENTER_X - TABLE_SIZE[0] / 2, -TABLE_SIZE[1] / 2])
@@ -554,8 +554,7 @@ def _collided(sim: Simulation, i: int, grasp, budget: _Budget) -> PrimitiveResul
 def _one_pad_touches(sim: Simulation) -> bool:
     """Whether exactly one finger pad touches an object (a grasp closed off the object's centre)."""
     pairs = sim.touching()
-    pads = [sim.contacts_of(i, pairs) & {FINGER_1, FINGER_2} for i in range(sim.count)]
-    return any(len(p) == 1 for p in pads) and not any(len(p) == 2 for p in pads)
+    return any(len(sim.contacts_of(i, pairs) & {FINGER_1, FINGER_2}) == 1 for i in range(sim.count))
 
 
 def _centre_on_pads(sim: Simulation) -> int:

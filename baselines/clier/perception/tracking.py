@@ -13,7 +13,8 @@ After a release or a drop, the track is loose: its next sighting that is not a f
 looks like; after a release where the agent put the object down (a successful lower), within ``PLACED_GATE_M``
 of where it was put only, and until it is grasped again its sightings move it in x-y only, at the height the
 put-down gave it (a bowl set in another looks like one object with it: the wider gate gave the released
-bowl's track a detection 10 cm off, beside the stack, and the stack's sighting put it back on the table). A track can be shifted (:meth:`Tracker.shift`): its sightings are then taken that far from where
+bowl's track a detection 10 cm off, beside the stack, and the stack's sighting put it back on the table).
+A track can be shifted (:meth:`Tracker.shift`): its sightings are then taken that far from where
 perception puts them, until the object is released. A see-through object is placed from its silhouette as
 if it stood on the table; its sightings then move the track in x-y only, and it keeps the height the agent's
 own actions gave it (a glass bowl lowered into another stays in it, where its next sighting would put it on
