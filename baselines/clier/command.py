@@ -17,6 +17,8 @@ TRAIN_EXAMPLES = """
   shopvrb2 train clier --data shopvrb2-data/shop-vrb2 --out clier-ckpt     # both modules
   shopvrb2 train clier --data DIR --out clier-ckpt --module planner --seed 1
   shopvrb2 train clier --data SHOP --data YCB --out clier-ckpt             # both datasets
+  shopvrb2 train clier --data DIR --out ck --module segmentation
+  shopvrb2 train clier --data DIR --out ck --module attributes --proposals ck/segmentation
   shopvrb2 evaluate clier --checkpoint clier-ckpt                          # evaluate the retrained one
 
 Rerun the same command after an interruption: training resumes where it stopped, to the same weights.
@@ -38,6 +40,9 @@ def clier(
     threads: Annotated[int, typer.Option(help="torch CPU threads.")] = 1,
     schedule: Annotated[str, typer.Option(help="Learning rate over the run: constant, or cosine (falls to 0 at the "
                                           "last step).")] = "constant",
+    proposals: Annotated[Path | None, typer.Option(metavar="SEG_DIR", help="attributes: also train on the masks of this "
+                                                   "segmentation head (e.g. OUT/segmentation) that match a ground-truth "
+                                                   "mask, the masks the attribute head is given at run time.")] = None,
 ) -> None:
     """Train CLIER's learned modules on the train split, keep the best epoch on val, write checkpoints."""
     from shopvrb2.baselines.clier.data import fingerprint
@@ -54,13 +59,19 @@ def clier(
         raise InvalidInputError(f"--schedule {schedule!r}: use constant or cosine")
     if len(data) > 1 and set(modules) - {"program", "planner"}:
         raise InvalidInputError("--data given more than once: only the program and planner modules train on several datasets")
+    if proposals is not None and modules != ("attributes",):
+        raise InvalidInputError("--proposals: only the attributes module trains on a segmentation head's masks")
+    if proposals is not None:
+        from shopvrb2.baselines.clier.checkpoint import load_module
+
+        load_module(proposals, "segmentation")  # a bad folder is one line, before the data is read
     first, *extra = data
     command = shlex.join(["shopvrb2", *sys.argv[1:]])
     for name in modules:
         settings = TrainSettings(module=name, data=str(first), fingerprint=fingerprint(first),
                                  extra_data=tuple(map(str, extra)), extra_fingerprints=tuple(map(fingerprint, extra)),
                                  seed=seed, epochs=epochs or EPOCHS[name], batch_size=BATCH[name], threads=threads,
-                                 schedule=schedule)
+                                 schedule=schedule, proposals=str(proposals.resolve()) if proposals else "")
         with _progress("steps") as progress:
             bar = progress.add_task(f"training clier {name}", total=None)
             card = train_module(settings, out, command,

@@ -77,6 +77,7 @@ class TrainSettings:
     frame_share: float = 0.25  # program: share of instructions whose frame words (no program value) are hidden ...
     frame_dropout: float = 0.5  # ... each with this chance
     retry_weight: float = 4.0  # planner: loss weight of a retry keyframe (data.episode_samples), the others 1
+    proposals: str = ""  # attributes: a segmentation head's folder whose matched masks add crops (perception.training)
 
 
 @dataclass

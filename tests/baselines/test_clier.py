@@ -183,6 +183,8 @@ def test_cli_refuses_a_bad_checkpoint_in_one_line(small_dataset, tmp_path):
 @pytest.mark.parametrize("args, words", [
     (["--data", "/nonexistent"], "no manifest.json"),
     (["--module", "foo"], "use program, planner, segmentation, attributes or all"),
+    (["--module", "planner", "--proposals", "/nonexistent"], "only the attributes module"),
+    (["--module", "attributes", "--proposals", "/nonexistent"], "no card.json"),
 ])
 def test_cli_train_bad_input_is_one_line_and_exit_2(small_dataset, tmp_path, args, words):
     argv = [*CLI, "train", "clier", "--data", str(small_dataset), "--out", str(tmp_path / "ckpt"), *args]

@@ -1,16 +1,21 @@
 """The training setups of the perception modules, plugged into CLIER's training loop (``train.py``):
 ``segmentation`` (per-pixel class + boundary on keyframes, kept by recall at IoU 0.5 on val) and
-``attributes`` (crops of the keyframes' ground-truth masks, kept by the lowest attribute accuracy on val).
+``attributes`` (crops of the keyframes' ground-truth masks, and with ``proposals`` also of a trained
+segmentation head's masks matched to them, as Mask R-CNN trains its heads on proposals: the masks the head
+sees at run time; kept by the lowest attribute accuracy on val).
 """
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import torch
 from torch.nn import functional as F
 
+from shopvrb2.baselines.clier.checkpoint import WEIGHTS, load_module
 from shopvrb2.baselines.clier.perception import samples
 from shopvrb2.baselines.clier.perception.attributes import (
     ATTRIBUTES,
@@ -22,11 +27,12 @@ from shopvrb2.baselines.clier.perception.attributes import (
 )
 from shopvrb2.baselines.clier.perception.frames import network_input
 from shopvrb2.baselines.clier.perception.metrics import mask_ap, recall_at
-from shopvrb2.baselines.clier.perception.segmentation import CLASSES, SegmentationNet, group, targets
+from shopvrb2.baselines.clier.perception.segmentation import CLASSES, SegmentationNet, group, segment, targets
 from shopvrb2.errors import DatasetFileError
 from shopvrb2.io.manifest import read_manifest
 
 TRAIN_EVERY, VAL_EVERY = 2, 3  # keyframes of one episode change little: every other one is kept
+PROPOSAL_IOU = 0.5  # a proposal takes the attributes of the ground-truth mask it overlaps this much
 ATTRIBUTE_EVERY = 3  # attributes do not change within an episode at all
 MIN_CROP_PIXELS = 40
 BOUNDARY_WEIGHT = 20.0  # boundary pixels are about 1 % of object pixels
@@ -89,10 +95,23 @@ def segmentation_setup(settings) -> tuple[Callable[[], torch.nn.Module], object,
                                                ("val_recall50",)), card)
 
 
-def _attribute_arrays(root: str, split: str, every: int, labels: dict[str, list[str]]):
+def _matched_proposals(proposer: SegmentationNet, frame) -> list[tuple[int, np.ndarray]]:
+    """(object index, mask) of each of the head's masks that overlaps a ground-truth mask with IoU >= PROPOSAL_IOU."""
+    matched = []
+    for instance in segment(proposer, network_input(frame.rgb, frame.depth, frame.points), frame.points, frame.depth):
+        ious = [(instance.mask & m).sum() / max(1, (instance.mask | m).sum()) for m in frame.masks]
+        best = int(np.argmax(ious)) if ious else -1
+        if best >= 0 and ious[best] >= PROPOSAL_IOU:
+            matched.append((best, instance.mask))
+    return matched
+
+
+def _attribute_arrays(root: str, split: str, every: int, labels: dict[str, list[str]],
+                      proposer: SegmentationNet | None = None):
     images, extras, y, regression = [], [], [], []
     for frame in samples.frames(root, split, every):
-        for i, mask in enumerate(frame.masks):
+        masks = list(enumerate(frame.masks)) + (_matched_proposals(proposer, frame) if proposer else [])
+        for i, mask in masks:
             if mask.sum() < MIN_CROP_PIXELS:
                 continue
             c = crop(frame.rgb, frame.depth, frame.points, mask, CROP)
@@ -122,8 +141,9 @@ def attributes_setup(settings) -> tuple[Callable[[], torch.nn.Module], object, d
     from shopvrb2.baselines.clier.train import Batches
 
     labels = label_space(read_manifest(settings.data).dataset)
-    train = _attribute_arrays(settings.data, "train", ATTRIBUTE_EVERY, labels)
-    val = _attribute_arrays(settings.data, "val", VAL_EVERY, labels)
+    proposer = load_module(Path(settings.proposals), "segmentation")[0].eval() if settings.proposals else None
+    train = _attribute_arrays(settings.data, "train", ATTRIBUTE_EVERY, labels, proposer)
+    val = _attribute_arrays(settings.data, "val", VAL_EVERY, labels, proposer)
 
     def loss(model, batch):
         image, extras, y, regression = batch
@@ -131,5 +151,7 @@ def attributes_setup(settings) -> tuple[Callable[[], torch.nn.Module], object, d
         return sum(F.cross_entropy(logits[a], y[:, k]) for k, a in enumerate(ATTRIBUTES)) + 5 * F.smooth_l1_loss(out, regression, beta=0.05)
 
     card = {"labels": labels, "train_examples": len(train[0]), "val_examples": len(val[0])}
+    if proposer is not None:
+        card["proposals_weights_sha256"] = hashlib.sha256((Path(settings.proposals) / WEIGHTS).read_bytes()).hexdigest()
     return (lambda: AttributeNet({a: len(labels[a]) for a in ATTRIBUTES}, crop=CROP),
             Batches(train, loss, lambda m: attribute_scores(m, val), ("val_min_accuracy",)), card)
