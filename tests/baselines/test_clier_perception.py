@@ -62,8 +62,8 @@ def _matched(perception: Perception, root, every: int) -> tuple[list, list, list
     return truth, found, matches
 
 
-# Floors that catch a broken module, not the issue's goals (recall 0.95, attributes 0.95: not met, see
-# docs/baselines.md). The sample is 28 keyframes of 10 scenes, so the scene draw moves it: recall read 0.83
+# Floors that catch a broken module, not the issue's goals (recall 0.95, attributes 0.95: measured on 300
+# fresh scenes with scene-resampled intervals, docs/baselines.md "Perception figures"). The sample is 28 keyframes of 10 scenes, so the scene draw moves it: recall read 0.83
 # and 0.78 on two draws of the same settings (before and after the scale's tolerance changed the balancing).
 RECALL_FLOOR, ATTRIBUTE_FLOOR, POSITION_CEILING_M = 0.72, 0.85, 0.02
 
@@ -85,6 +85,32 @@ def test_perception_training_is_deterministic_for_a_seed(small_dataset, tmp_path
     other = TrainSettings(**{**settings.__dict__, "seed": 4})
     train_module(other, tmp_path / "c")
     assert (tmp_path / "c" / module / "model.safetensors").read_bytes() != weights
+
+
+def test_attributes_also_train_on_the_segmentation_heads_masks_that_match_an_object(small_dataset, tmp_path):
+    """With ``proposals``, each of the head's masks that overlaps an object's mask at IoU >= 0.5 adds a crop
+    labelled with that object (the masks the attribute head is given at run time); the card names the head."""
+    import hashlib
+
+    from shopvrb2.baselines.clier.perception.training import PROPOSAL_IOU, _matched_proposals
+
+    head, _ = load_module(SHIPPED / "segmentation", "segmentation")
+    matched = 0
+    for frame in samples.frames(small_dataset, "train", every=6):
+        for i, mask in _matched_proposals(head.eval(), frame):
+            ious = [(mask & m).sum() / max(1, (mask | m).sum()) for m in frame.masks]
+            assert int(np.argmax(ious)) == i and ious[i] >= PROPOSAL_IOU
+            assert not (mask == frame.masks[i]).all()  # the head's own outline, not the ground truth
+            matched += 1
+    assert matched >= 10
+    settings = TrainSettings(module="attributes", data=str(small_dataset), seed=3, epochs=1, batch_size=16,
+                             fingerprint=clier_data.fingerprint(small_dataset), save_every=100)
+    plain = train_module(settings, tmp_path / "plain")
+    with_proposals = train_module(TrainSettings(**{**settings.__dict__, "proposals": str(SHIPPED / "segmentation")}),
+                                  tmp_path / "proposals")
+    assert with_proposals["train_examples"] > plain["train_examples"]
+    digest = hashlib.sha256((SHIPPED / "segmentation" / "model.safetensors").read_bytes()).hexdigest()
+    assert with_proposals["proposals_weights_sha256"] == digest and "proposals_weights_sha256" not in plain
 
 
 @pytest.mark.parametrize("module", ["segmentation", "attributes"])
