@@ -9,7 +9,8 @@ DIR's dataset (``CHECKPOINT/DATASET/`` where the checkpoint has one).
 - ``perception``: on the test split's demonstration keyframes (read from the private sequences, as a
   benchmark may): recall at IoU 0.5 and COCO mask AP of the segmentation; attribute accuracy of the
   predicted instances matched to a ground-truth mask (IoU >= 0.5); median position error (m) and yaw
-  error (degrees, non-round objects, modulo the box's symmetry) of objects not in the gripper.
+  error (degrees, non-round objects, modulo the box's symmetry) of objects not in the gripper. Recall and
+  accuracies carry a 95 % interval from resampling scenes (``*_ci95_scenes``).
 - ``first_keyframes``: on the first keyframe the evaluator sends in each of the first N test episodes of
   DIR2 (the frames the tracks start from): objects missed and extra detections, matching detections to
   objects by x-y position within 6 cm (Hungarian, as the tracker would), and matched objects misnamed.
@@ -63,9 +64,20 @@ def _yaw_error(predicted: float, truth: float, bbox) -> float:
     return float(np.degrees(min(d, np.pi - d)))
 
 
+def scene_interval(hits: dict[str, Counter], key: str, total: str, draws: int = 2000) -> list[float]:
+    """95 % interval of sum(hits[key]) / sum(hits[total]) by resampling scenes (a scene's keyframes are
+    correlated, so they are resampled together), seeded."""
+    counts = np.array([[c[key], c[total]] for c in hits.values()], float)
+    rng = np.random.default_rng(0)
+    picks = counts[rng.integers(0, len(counts), size=(draws, len(counts)))].sum(1)
+    ratios = picks[:, 0] / np.maximum(picks[:, 1], 1)
+    return [float(np.percentile(ratios, 2.5)), float(np.percentile(ratios, 97.5))]
+
+
 def perception_figures(root: Path, perception: Perception, every: int) -> dict:
     truth, predicted, scored = [], [], []
     right, seen = Counter(), Counter()
+    per_scene: dict[str, Counter] = {}  # recall and attribute hits per scene, for the intervals
     position, yaw = [], []
     for frame in samples.frames(root, "test", every, private=True):
         found = perception.frame(frame.camera, frame.keyframe.image.bytes, frame.keyframe.depth.bytes)
@@ -73,22 +85,28 @@ def perception_figures(root: Path, perception: Perception, every: int) -> dict:
         truth.append([m for _, m in gts])
         predicted.append([d.mask for d in found])
         scored.append([(d.mask, d.score) for d in found])
+        scene = per_scene.setdefault(frame.scene_id, Counter())
         for i, g in gts:
             ious = [_iou(g, d.mask) for d in found]
+            scene["objects"] += 1
             if not ious or max(ious) < 0.5:
                 continue
+            scene["recalled"] += 1
             d, o, state = found[int(np.argmax(ious))], frame.objects[i], frame.keyframe.objects[i]
             for a in ATTRIBUTES:
                 seen[a] += 1
                 right[a] += d.attributes[a] == getattr(o, a)
+                scene[a] += d.attributes[a] == getattr(o, a)
             if not state.in_gripper:
                 position.append(float(np.linalg.norm(np.asarray(d.pose.position) - np.asarray(state.position))))
                 if o.shape not in ROUND_SHAPES:
                     w, x, y, z = state.orientation
                     yaw.append(_yaw_error(d.pose.yaw, float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))), o.bbox))
     large = [[g for g in gts if g.sum() >= 50] for gts in truth]
-    return {"keyframes": len(truth), "objects": sum(map(len, truth)),
+    return {"keyframes": len(truth), "objects": sum(map(len, truth)), "scenes": len(per_scene),
             "recall50": recall_at(truth, predicted), "recall50_masks_50px_or_more": recall_at(large, predicted),
+            "recall50_ci95_scenes": scene_interval(per_scene, "recalled", "objects"),
+            "attribute_accuracy_ci95_scenes": {a: scene_interval(per_scene, a, "recalled") for a in ATTRIBUTES},
             **mask_ap(truth, scored),
             "attribute_accuracy": {a: right[a] / max(1, seen[a]) for a in ATTRIBUTES}, "matched_objects": seen["name"],
             "position_error_m": {"median": statistics.median(position), "p90": float(np.percentile(position, 90)),
