@@ -102,6 +102,7 @@ class SceneGenerator:
             if draws is None or attempt % PLACEMENTS_PER_OBJECT_SET == 0:
                 draws, rejected = self._draw_objects(count, template, rng, policy)
                 resamples += rejected
+                count = len(draws)  # more objects where the family could not be posed on ``count``
             poses = place(draws, self.world, s, rng)
             if poses is None or not self._settle(draws, poses):
                 continue
@@ -136,23 +137,28 @@ class SceneGenerator:
                       policy: SamplingPolicy | None = None):
         """An object set (with weights) on which ``template`` can be posed, and how many sets were rejected.
 
-        Families without table parts are checked here, before any physics; the rest after settling.
+        Families without table parts are checked here, before any physics; the rest after settling. Where
+        no set of ``count`` objects poses the family in ``MAX_OBJECT_SETS`` draws (a held-out level's
+        required object and an ordering task on four objects, say), sets of one more object are drawn, up to
+        the settings' ``max_objects``.
         """
         allowed = policy.allowed if policy else None
-        for rejected in range(MAX_OBJECT_SETS):
-            objects = sample_objects(self.world.object_set, self.world, count, rng, allowed)
-            if policy and not policy.accepts(objects):
-                continue
-            draws = sample_hidden_properties(objects, self.settings, rng)
-            if draws is None:
-                continue
-            keep = (lambda r, d=draws: policy.keeps(r, d)) if policy else None
-            if template is None or template.uses_table_part or _poses(template, _graph_of(draws), self._priors(draws), keep):
-                return draws, rejected
+        rejected = 0
+        for n in range(count, max(count, self.settings.max_objects) + 1):
+            for _ in range(MAX_OBJECT_SETS):
+                objects = sample_objects(self.world.object_set, self.world, n, rng, allowed)
+                draws = None if policy and not policy.accepts(objects) else sample_hidden_properties(
+                    objects, self.settings, rng)
+                keep = (lambda r, d=draws: policy.keeps(r, d)) if policy else None
+                if draws is not None and (template is None or template.uses_table_part
+                                          or _poses(template, _graph_of(draws), self._priors(draws), keep)):
+                    return draws, rejected
+                rejected += 1
         what = f"family {template.family!r} could not be posed on" if template else "no admissible weights for"
         raise PlacementError(
-            f"{what} any of {MAX_OBJECT_SETS} object sets of {count} drawn from the {self.dataset} catalog; "
-            "check the template's constraints against the catalog's flags, or lower --min-weight-gap"
+            f"{what} any of {MAX_OBJECT_SETS} object sets of each size {count}-{max(count, self.settings.max_objects)} "
+            f"drawn from the {self.dataset} catalog; check the template's constraints against the catalog's "
+            "flags, or lower --min-weight-gap"
         )
 
     def _priors(self, draws: list[ObjectDraw]) -> list | None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -47,6 +48,28 @@ def _combos(scene) -> set[tuple[str, str, str]]:
 def _frame_pattern(frame: str) -> re.Pattern:
     text = re.sub(r"\\\[[^\]]*\\\]", ".*", re.escape(frame))
     return re.compile(re.sub(r"<[A-Z0-9]+>", ".+", text).replace(r"\ ", r"\s*"), re.IGNORECASE)
+
+
+def test_a_family_no_set_of_the_drawn_size_can_pose_is_posed_on_more_objects():
+    """Scene 1149 of a 50-per-family level run (seed 41): no set of its 4 objects held a held-out combination
+    that a weight-ordered stack could refer to in 2000 draws, and generation stopped. A set of 5 can."""
+    from shopvrb2.generators.pipeline import _generator, _object_set, _settings
+    from shopvrb2.generators.templates import resolve_families
+
+    families = resolve_families("all", "default")
+    config = GenerateConfig(scenes=20 + 50 * len(families), seed=41, split_ratios=(20, 0, 50 * len(families)),
+                            sequences=False, levels=("all",), level_episodes=50, shard_size=100,
+                            scene=SceneSettings(width=160, height=120))
+    task = [t for t in plan(config, Path("unused")) if t.split == "heldout_combinations"][1]
+    levels = resolve_levels("all")
+    template = next(level for level in levels if level.name == task.split).templates(families)[
+        (1149 - task.split_start) % len(families)]
+    generator = _generator(_object_set(task), _settings(task))
+    try:
+        scene = generator.make(1149, task.scene_seed, task.split, template, policy_for(task.split, levels))
+    finally:
+        generator.close()
+    assert template.family == "stack_order" and len(scene.objects) == 5 and scene.instruction
 
 
 def test_levels_resolve_by_name_or_number_and_unknown_ones_are_refused():
