@@ -64,11 +64,8 @@ def test_a_family_no_set_of_the_drawn_size_can_pose_is_posed_on_more_objects():
     levels = resolve_levels("all")
     template = next(level for level in levels if level.name == task.split).templates(families)[
         (1149 - task.split_start) % len(families)]
-    generator = _generator(_object_set(task), _settings(task))
-    try:
-        scene = generator.make(1149, task.scene_seed, task.split, template, policy_for(task.split, levels))
-    finally:
-        generator.close()
+    generator = _generator(_object_set(task), _settings(task))  # the process's cached one: not closed here
+    scene = generator.make(1149, task.scene_seed, task.split, template, policy_for(task.split, levels))
     assert template.family == "stack_order" and len(scene.objects) == 5 and scene.instruction
 
 
