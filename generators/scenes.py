@@ -143,20 +143,20 @@ class SceneGenerator:
         the settings' ``max_objects``.
         """
         allowed = policy.allowed if policy else None
-        rejected = 0
-        for n in range(count, max(count, self.settings.max_objects) + 1):
+        rejected, largest = 0, max(count, self.settings.max_objects)
+        for n in range(count, largest + 1):
             for _ in range(MAX_OBJECT_SETS):
                 objects = sample_objects(self.world.object_set, self.world, n, rng, allowed)
-                draws = None if policy and not policy.accepts(objects) else sample_hidden_properties(
-                    objects, self.settings, rng)
-                keep = (lambda r, d=draws: policy.keeps(r, d)) if policy else None
-                if draws is not None and (template is None or template.uses_table_part
-                                          or _poses(template, _graph_of(draws), self._priors(draws), keep)):
-                    return draws, rejected
+                if not policy or policy.accepts(objects):
+                    draws = sample_hidden_properties(objects, self.settings, rng)
+                    keep = (lambda r, d=draws: policy.keeps(r, d)) if policy else None
+                    if draws is not None and (template is None or template.uses_table_part
+                                              or _poses(template, _graph_of(draws), self._priors(draws), keep)):
+                        return draws, rejected
                 rejected += 1
         what = f"family {template.family!r} could not be posed on" if template else "no admissible weights for"
         raise PlacementError(
-            f"{what} any of {MAX_OBJECT_SETS} object sets of each size {count}-{max(count, self.settings.max_objects)} "
+            f"{what} any of {MAX_OBJECT_SETS} object sets of each size {count}-{largest} "
             f"drawn from the {self.dataset} catalog; check the template's constraints against the catalog's "
             "flags, or lower --min-weight-gap"
         )

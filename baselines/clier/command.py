@@ -59,11 +59,11 @@ def clier(
         raise InvalidInputError(f"--schedule {schedule!r}: use constant or cosine")
     if len(data) > 1 and set(modules) - {"program", "planner"}:
         raise InvalidInputError("--data given more than once: only the program and planner modules train on several datasets")
-    if proposals is not None and modules != ("attributes",):
-        raise InvalidInputError("--proposals: only the attributes module trains on a segmentation head's masks")
     if proposals is not None:
         from shopvrb2.baselines.clier.checkpoint import load_module
 
+        if modules != ("attributes",):
+            raise InvalidInputError("--proposals: only the attributes module trains on a segmentation head's masks")
         load_module(proposals, "segmentation")  # a bad folder is one line, before the data is read
     first, *extra = data
     command = shlex.join(["shopvrb2", *sys.argv[1:]])
