@@ -28,6 +28,7 @@ from collections import Counter
 from pathlib import Path
 
 import torch
+from results_file import update_results  # bench/results_file.py, beside this script
 
 import shopvrb2  # noqa: F401
 from shopvrb2.baselines.clier import data as clier_data
@@ -153,19 +154,20 @@ def main() -> None:
     if "closed_loop" in parts:
         figures = closed_loop(args.data, args.checkpoint, args.episodes, args.workers, args.out,
                               args.agents.split(","), f"{command} --agents {args.agents}")
-    path = RESULTS / "clier.json"  # read now, not at the start: another bench run may have written meanwhile
-    results = json.loads(path.read_text()) if path.exists() else {}
-    results.update(new)
-    if "closed_loop" in parts:
-        fingerprint = clier_data.fingerprint(args.data)
-        kept = results.get(key, {})
-        entry = {k: v for k, v in kept.items() if k in ("clier", "oracle") and kept.get("dataset_fingerprint") == fingerprint}
-        entry.update({"dataset_fingerprint": fingerprint, **figures})
-        if {"clier", "oracle"} <= set(entry):
-            entry["time_ratio_clier_to_oracle"] = entry["clier"]["seconds"] / entry["oracle"]["seconds"]
-        results[key] = entry
-    RESULTS.mkdir(exist_ok=True)
-    path.write_text(json.dumps(results, indent=2) + "\n")
+
+    def merge(results: dict) -> None:
+        results.update(new)
+        if "closed_loop" in parts:
+            fingerprint = clier_data.fingerprint(args.data)
+            kept = results.get(key, {})
+            entry = {k: v for k, v in kept.items()
+                     if k in ("clier", "oracle") and kept.get("dataset_fingerprint") == fingerprint}
+            entry.update({"dataset_fingerprint": fingerprint, **figures})
+            if {"clier", "oracle"} <= set(entry):
+                entry["time_ratio_clier_to_oracle"] = entry["clier"]["seconds"] / entry["oracle"]["seconds"]
+            results[key] = entry
+
+    results = update_results(RESULTS / "clier.json", merge)  # re-read now: another run may have written
     print(json.dumps({k: v for k, v in results.items() if k in new or k == key}, indent=2)[:6000])
 
 if __name__ == "__main__":

@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from clier import closed_loop_figures  # bench/clier.py, beside this script
+from results_file import update_results
 
 import shopvrb2  # noqa: F401
 from shopvrb2.baselines.clier.agent import ClierAgent
@@ -206,8 +207,7 @@ def main() -> None:
     dataset = read_manifest(args.data).dataset
     seeds = [int(s) for s in args.seeds.split(",")]
     path = RESULTS / ("clier_perception.json" if dataset == "shop-vrb2" else f"clier_perception_{dataset}.json")
-    results = json.loads(path.read_text()) if path.exists() else {}
-    results.pop("command", None)  # each part records the command that measured it
+    results: dict = {}  # this run's keys, merged into the file at the end
     parts = args.parts.split(",")
     command = (f"python bench/clier_perception.py --data {args.data} --eval-data {args.eval_data} "
                f"--episodes {args.episodes} --every {args.every} --workers {args.workers} --parts {args.parts}"
@@ -245,10 +245,7 @@ def main() -> None:
                 for label in ("learned", "gt_pose_attributes")}
         results[f"closed_loop_{args.episodes}_seeds{tag}"] = {"command": command, "seeds": runs, "mean_success": mean}
         print(json.dumps(results[f"closed_loop_{args.episodes}_seeds{tag}"], indent=1))
-    RESULTS.mkdir(exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
-    tmp.replace(path)
+    update_results(path, lambda kept: kept.update(results), sort_keys=True)  # keeps other runs' keys
 
 
 if __name__ == "__main__":

@@ -23,6 +23,8 @@ import time
 from collections import Counter
 from pathlib import Path
 
+from results_file import update_results  # bench/results_file.py, beside this script
+
 import shopvrb2  # noqa: F401
 from shopvrb2.evaluator.evaluate import EvaluationConfig, evaluate
 from shopvrb2.generators.config import GenerateConfig
@@ -49,9 +51,7 @@ def main() -> None:
     args = parser.parse_args()
     root = _dataset(args.episodes, args.workers)
     parts = args.parts.split(",")
-    path = RESULTS / "evaluation.json"
-    report = json.loads(path.read_text()) if path.exists() else {}
-    report["small"] = args.small
+    report: dict = {"small": args.small}  # this run's keys, merged into bench/results/evaluation.json
 
     if "oracle" in parts:
         report["oracle"] = measure_oracle(root, args.episodes, args.workers)
@@ -59,9 +59,7 @@ def main() -> None:
         report["overhead"] = measure_overhead(root, args.small, args.repeats)
     if "executors" in parts:
         report["executors"] = measure_executors(root, args.small)
-    RESULTS.mkdir(exist_ok=True)
-    path.write_text(json.dumps(report, indent=2) + "\n")
-    print(json.dumps(report, indent=2))
+    print(json.dumps(update_results(RESULTS / "evaluation.json", lambda kept: kept.update(report)), indent=2))
 
 
 def measure_oracle(root: Path, episodes: int, workers: int) -> dict:

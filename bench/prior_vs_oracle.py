@@ -19,6 +19,8 @@ import time
 from collections import Counter, defaultdict
 from pathlib import Path
 
+from results_file import update_results  # bench/results_file.py, beside this script
+
 import shopvrb2  # noqa: F401
 from shopvrb2.evaluator.evaluate import EvaluationConfig, evaluate
 from shopvrb2.generators.config import GenerateConfig, SceneSettings
@@ -73,7 +75,7 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=RESULTS / "prior_vs_oracle.json")
     args = parser.parse_args()
-    report = json.loads(args.out.read_text()) if args.out.exists() else {}
+    report: dict = {}  # this run's profiles, merged into --out
     for profile in args.profiles.split(","):
         t0 = time.perf_counter()
         root = dataset(profile, args.train, args.test, args.families, args.workers)
@@ -95,8 +97,7 @@ def main() -> None:
             "train_scenes": args.train, "families": rows, "seconds": round(time.perf_counter() - t0, 1),
             "command": "bench/prior_vs_oracle.py " + " ".join(sys.argv[1:])}
         print(profile, json.dumps(rows, indent=1), flush=True)
-    args.out.parent.mkdir(exist_ok=True)
-    args.out.write_text(json.dumps(report, indent=2) + "\n")
+    update_results(args.out, lambda kept: kept.update(report))
 
 
 if __name__ == "__main__":
