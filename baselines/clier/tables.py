@@ -1,5 +1,5 @@
 """``shopvrb2 tables``: the evaluations behind the paper's Table II (CLIER, full system) and Table III
-(module ablations with ground truth), plus the ``--disturb`` robustness row, in one command.
+(module ablations with ground truth), plus the ``--disturb`` robustness rows, in one command.
 
 Every row is one seeded run of ``clier`` on a dataset's reproducible test split through the ordinary
 evaluator, so each row's folder is a leaderboard submission that ``shopvrb2 verify`` accepts (the
@@ -64,8 +64,10 @@ def _rows() -> tuple[Row, ...]:
                 paper=90.0 if ycb else None, what="pose inference with GT attributes and GT reasoning"),
             Row(f"{short}-vision-gt-reasoning", "III", d, "vision", ("program", "planner"),
                 paper=90.0 if ycb else None, what="pose and attribute inference with GT reasoning"),
+            Row(f"{short}-vision-disturb", "robustness", d, "vision", (), disturb=True,
+                what="full CLIER on the --disturb track (one push, drop or scale bias per episode)"),
             Row(f"{short}-state-disturb", "robustness", d, "state", (), disturb=True,
-                what="learned reasoning on the --disturb track (one push, drop or scale bias per episode)"),
+                what="learned reasoning (GT pose and attributes) on the --disturb track"),
         ]
     return tuple(rows)
 

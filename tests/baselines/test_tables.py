@@ -40,4 +40,8 @@ def test_every_row_is_data_with_a_known_table_dataset_and_track():
     assert {(r.table, r.dataset) for r in ROWS} >= {("II", "shop-vrb2"), ("II", "ycb-vrb"), ("III", "ycb-vrb"),
                                                    ("robustness", "shop-vrb2")}
     assert all(r.track in ("state", "vision") for r in ROWS)
+    # the full system (vision) and its reasoning alone (state) each under disturbance, on both datasets
+    assert {(r.dataset, r.track) for r in ROWS if r.disturb} == {(d, t) for d in ("shop-vrb2", "ycb-vrb")
+                                                                for t in ("state", "vision")}
+    assert all(r.table == "robustness" and not r.gt for r in ROWS if r.disturb)
     assert [r.paper for r in ROWS if r.dataset == "ycb-vrb" and r.table == "III" and r.paper] == [86.7, 86.7, 90.0, 90.0]
