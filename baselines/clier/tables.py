@@ -12,6 +12,7 @@ the output and on the console, and the command exits 1, rather than being skippe
 from __future__ import annotations
 
 import json
+import subprocess
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -106,6 +107,23 @@ def cannot_run(row: Row, data: dict[str, Path]) -> str:
     return ""
 
 
+def checkout_commit() -> str:
+    """The git commit of the checkout this module runs from, ``-dirty`` appended when tracked files have
+    uncommitted changes; '' when it is not in a git checkout (an installed wheel, say)."""
+    here = Path(__file__).resolve()
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", "-C", str(here.parent), *args], capture_output=True, text=True,
+                              check=True, timeout=30).stdout.strip()
+
+    try:
+        git("ls-files", "--error-unmatch", here.name)  # this file is the checkout's, not a copy inside it
+        head = git("rev-parse", "HEAD")
+        return head + ("-dirty" if git("status", "--porcelain", "--untracked-files=no") else "")
+    except (OSError, subprocess.SubprocessError):
+        return ""
+
+
 def run_row(row: Row, root: Path, out: Path, *, episodes: int | None, seed: int, workers: int,
             checkpoint: Path | None) -> Summary:
     """Evaluate one row into ``out`` (a submission folder) and return its summary."""
@@ -115,7 +133,7 @@ def run_row(row: Row, root: Path, out: Path, *, episodes: int | None, seed: int,
     note, grants = configure_evaluation(checkpoint, ",".join(row.gt), row.dataset if row.track == "vision" else None)
     config = EvaluationConfig(agent="clier", root=str(root), split="test", track=row.track, seed=seed,
                               disturb=row.disturb, episodes=episodes, agent_version=note,
-                              grants=tuple(grants), name=f"clier {row.id}")
+                              grants=tuple(grants), name=f"clier {row.id}", commit=checkout_commit())
     run = evaluate(config, out, workers=workers)
     return write_reports(run, workers, "local")
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -28,6 +29,9 @@ def test_tables_on_a_tiny_subset_write_markdown_and_verifiable_submissions(small
     assert rows["shop-state"]["summary"]["overall"]["n"] == 1 and rows["ycb-full"]["summary"] is None
     metadata = json.loads((out / "shop-state" / "metadata.json").read_text())
     assert metadata["partial"] and metadata["grants"] == []
+    head = subprocess.run(["git", "-C", str(Path(__file__).parent), "rev-parse", "HEAD"], capture_output=True, text=True)
+    if head.returncode == 0:  # run from a git checkout: the rows record which code made them
+        assert metadata["commit"].removesuffix("-dirty") == head.stdout.strip()
     verify = subprocess.run([*CLI, "verify", str(out / "shop-state"), "--data", str(small_dataset), "--workers", "0"],
                             capture_output=True, text=True)
     assert verify.returncode == 0 and "verified" in verify.stdout, verify.stdout + verify.stderr
