@@ -44,7 +44,7 @@ from shopvrb2.baselines.clier.agent import ClierAgent
 from shopvrb2.baselines.clier.checkpoint import SHIPPED, load_module, perception_folder, read_card
 from shopvrb2.baselines.clier.perception import samples
 from shopvrb2.baselines.clier.perception.attributes import ATTRIBUTES
-from shopvrb2.baselines.clier.perception.metrics import mask_ap, recall_at
+from shopvrb2.baselines.clier.perception.metrics import mask_ap, mask_iou, recall_at
 from shopvrb2.baselines.clier.perception.perceive import Perception
 from shopvrb2.baselines.clier.perception.pose import ROUND_SHAPES
 from shopvrb2.evaluator.evaluate import EvaluationConfig
@@ -52,10 +52,6 @@ from shopvrb2.io.manifest import read_manifest
 from shopvrb2.records import EpisodeInfo, Observation, RobotState
 
 RESULTS = Path(__file__).parent / "results"
-
-
-def _iou(a: np.ndarray, b: np.ndarray) -> float:
-    return float((a & b).sum() / max(1, (a | b).sum()))
 
 
 def _yaw_error(predicted: float, truth: float, bbox) -> float:
@@ -88,7 +84,7 @@ def perception_figures(root: Path, perception: Perception, every: int) -> dict:
         scored.append([(d.mask, d.score) for d in found])
         scene = per_scene.setdefault(frame.scene_id, Counter())
         for i, g in gts:
-            ious = [_iou(g, d.mask) for d in found]
+            ious = [mask_iou(g, d.mask) for d in found]
             scene["objects"] += 1
             if not ious or max(ious) < 0.5:
                 continue

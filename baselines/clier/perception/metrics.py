@@ -1,4 +1,4 @@
-"""Perception metrics: COCO mask AP (pycocotools) and recall at IoU 0.5 of instance masks."""
+"""Perception metrics: COCO mask AP (pycocotools), recall at IoU 0.5 of instance masks, and one pair's mask IoU."""
 
 from __future__ import annotations
 
@@ -15,6 +15,11 @@ def _rle(mask: np.ndarray) -> dict:
     rle = mask_utils.encode(np.asfortranarray(mask.astype(np.uint8)))
     rle["counts"] = rle["counts"].decode("ascii")
     return rle
+
+
+def mask_iou(a: np.ndarray, b: np.ndarray) -> float:
+    """Intersection over union of two boolean masks (0 for two empty masks)."""
+    return float((a & b).sum() / max(1, (a | b).sum()))
 
 
 def recall_at(truth: list[list[np.ndarray]], predicted: list[list[np.ndarray]], iou: float = 0.5) -> float:

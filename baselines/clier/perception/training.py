@@ -26,7 +26,7 @@ from shopvrb2.baselines.clier.perception.attributes import (
     regression_target,
 )
 from shopvrb2.baselines.clier.perception.frames import network_input
-from shopvrb2.baselines.clier.perception.metrics import mask_ap, recall_at
+from shopvrb2.baselines.clier.perception.metrics import mask_ap, mask_iou, recall_at
 from shopvrb2.baselines.clier.perception.segmentation import CLASSES, SegmentationNet, group, segment, targets
 from shopvrb2.errors import DatasetFileError
 from shopvrb2.io.manifest import read_manifest
@@ -99,7 +99,7 @@ def _matched_proposals(proposer: SegmentationNet, frame) -> list[tuple[int, np.n
     """(object index, mask) of each of the head's masks that overlaps a ground-truth mask with IoU >= PROPOSAL_IOU."""
     matched = []
     for instance in segment(proposer, network_input(frame.rgb, frame.depth, frame.points), frame.points, frame.depth):
-        ious = [(instance.mask & m).sum() / max(1, (instance.mask | m).sum()) for m in frame.masks]
+        ious = [mask_iou(instance.mask, m) for m in frame.masks]
         best = int(np.argmax(ious)) if ious else -1
         if best >= 0 and ious[best] >= PROPOSAL_IOU:
             matched.append((best, instance.mask))
