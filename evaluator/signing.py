@@ -25,7 +25,7 @@ from shopvrb2.errors import InvalidInputError
 from shopvrb2.io.layout import atomic_write_bytes, atomic_write_text
 from shopvrb2.io.shards import sha256_file
 
-PROTOCOL_VERSION = "10"  # benchmark protocol: fixed seed and budgets below, no truth in results, grants
+PROTOCOL_VERSION = "11"  # benchmark protocol: fixed seed and budgets below, no truth in results, grants
 # 3: the finger pads resist rolling (every grasp changed, so a run under 2 neither replays nor ranks beside one)
 # 4: the squeeze reads only once both pads touch (a squeeze's trajectory changed)
 # 5: the pads are crowned across too; the narrow glass is held at 15 N, preferably across segment middles
@@ -37,6 +37,8 @@ PROTOCOL_VERSION = "10"  # benchmark protocol: fixed seed and budgets below, no 
 #    set-point is bounded in length within the zone it works in
 # 9: the free spot keeps each finger 2 cm outside the rim of a round neighbour taller than the fingers' bottom
 # 10: a close that touches with one pad pushes on under force control (a grasp planned off the wall's centre)
+# 11: weight answers pass within 4 σ of the scale plus its 0.8 g simulated bias (was 3 σ plus 0.5 g); the
+#     generator poses a move to a table part only where that half has room
 PROTOCOL = {"seed": 0, "max_primitives": 60}  # what a ranked run must use
 SIGNATURE = "signature.json"
 SIGNED_FILES = ("metadata.json", "results.parquet", "actions.parquet")

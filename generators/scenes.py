@@ -26,6 +26,8 @@ from shopvrb2.generators.templates import Template
 from shopvrb2.programs.executor import GraphObject
 from shopvrb2.records import Camera, Directions, EncodedImage, Relationships, RLEMask, Scene, SceneObject
 from shopvrb2.render import SceneRenderer
+from shopvrb2.sim.room import layout_footprints, move_finds_spots, table_part_has_room
+from shopvrb2.sim.simulation import Simulation
 from shopvrb2.world.assembly import World, build_world
 from shopvrb2.world.staging import StagedObject, object_pose, settle, stage, world_aabb
 
@@ -77,6 +79,7 @@ class SceneGenerator:
         self.data = self.world.new_data()
         self.renderer = SceneRenderer(self.world, settings.width, settings.height)
         self.camera = self._camera_record()
+        self._room_sim: Simulation | None = None  # built on the first layout whose room needs the primitives
 
     def close(self) -> None:
         self.renderer.close()
@@ -122,7 +125,13 @@ class SceneGenerator:
                     draws, resamples = None, resamples + 1
                     continue
             scene = self._record(index, seed, split, attempt + 1, draws, geoms, instance, visible)
-            return scene if instruction is None else _with_instruction(scene, instruction, resamples)
+            if instruction is None:
+                return scene
+            scene = _with_instruction(scene, instruction, resamples)
+            if not self._has_room(draws, scene):  # a move to a half too full to take what it moves
+                draws, resamples = None, resamples + 1
+                continue
+            return scene
         if hidden > s.max_attempts // 2:  # placed and settled, but some object too small in the image
             raise PlacementError(
                 f"scene {index}: in {hidden} of {s.max_attempts} placements an object covered fewer than "
@@ -166,6 +175,19 @@ class SceneGenerator:
         if self.settings.weight_profile != "default":
             return None
         return [prior_of(d.spec.hidden_cause, d.spec.weight_g * d.scale_factor, d.material, i) for i, d in enumerate(draws)]
+
+    def _has_room(self, draws: list[ObjectDraw], scene: Scene) -> bool:
+        """Whether a ``move_to`` task's half has room for what it moves there (always, for other goals):
+        :mod:`shopvrb2.sim.room`'s layout test, then, where that says no, the primitives themselves."""
+        if not scene.goal.startswith("move_to["):
+            return True
+        side = scene.goal[len("move_to["):-1]
+        if table_part_has_room(layout_footprints(self.world, self.data, [d.slot for d in draws]), scene.target, side):
+            return True
+        if self._room_sim is None:
+            self._room_sim = Simulation(self.world)
+        self._room_sim.reset(scene, seed=0)
+        return move_finds_spots(self._room_sim, scene.target, side)
 
     def _settle(self, draws: list[ObjectDraw], poses) -> bool:
         staged = [

@@ -49,8 +49,10 @@ def test_the_prior_on_a_dataset_without_train_scenes_is_refused_in_one_line(tmp_
 
 
 def test_a_resolution_too_small_to_see_the_objects_is_named_as_the_cause(tmp_path):
+    """At 64x48 few placements show every object over 50 pixels: seed 4's scene 0 finds none in 200 (seeds 0-3
+    find one in 76-146)."""
     out = run("generate", "--scenes", "1", "--split-ratios", "0:0:1", "--no-sequences", "--resolution", "64x48",
-              "--workers", "0", "--out", str(tmp_path / "tiny"))
+              "--seed", "4", "--workers", "0", "--out", str(tmp_path / "tiny"))
     assert out.returncode == 2 and "pixels at 64x48. Fix: raise --resolution" in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1, out.stderr
 

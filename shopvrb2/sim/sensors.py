@@ -44,8 +44,9 @@ class SqueezeSettings:
 
 
 #: The scale's own error with an ideal sensor (no noise): the simulated load differs from m·g by at most
-#: this (bench/sensors.py, docs/performance.md "Sensors": 0.5 g over every catalog object).
-SIMULATED_BIAS_G = 0.5
+#: this (bench/sensors.py, docs/performance.md "Sensors": 0.77 g on a rim-held wine glass, the most of any
+#: catalog object and grasp).
+SIMULATED_BIAS_G = 0.8
 READING_SECONDS = 0.4  # the weigh primitive averages this long (shopvrb2.sim.primitives.WEIGH_SECONDS)
 TARE_SECONDS = 0.5  # the empty-hand zero is averaged this long at the start of an episode
 TOLERANCE_SIGMAS = 3.0
@@ -61,7 +62,7 @@ def weighing_sigma_g(truth_g: float, noise: ScaleNoise = ScaleNoise()) -> float:
 
 def weight_tolerance_g(truth_g: float, noise: ScaleNoise = ScaleNoise()) -> float:
     """How far a weight answer may be from the truth: 3 σ of the default scale plus its simulated bias
-    (5.9 g at 100 g, 1.5 % at 500 g)."""
+    (6.2 g at 100 g, 1.6 % at 500 g)."""
     return TOLERANCE_SIGMAS * weighing_sigma_g(truth_g, noise) + SIMULATED_BIAS_G
 
 

@@ -19,7 +19,7 @@ from shopvrb2.records import ObjectState, RobotState, Scene
 from shopvrb2.sim.robot import PHYSICS_HZ, MotionLimits, Robot
 from shopvrb2.sim.sensors import TARE_SECONDS, ScaleNoise, SqueezeSettings, WristScale
 from shopvrb2.world.assembly import World, build_scene_world
-from shopvrb2.world.staging import stage_scene, world_aabb
+from shopvrb2.world.staging import stage_scene, world_aabb, world_outline
 
 TABLE, FINGER_1, FINGER_2, ROBOT, OTHER = -1, -2, -3, -4, -5
 APPROACH_RADIUS = 0.015  # m: the grip site within this of a grasp point counts as "approached"
@@ -161,9 +161,7 @@ class Simulation:
 
     def outline(self, i: int) -> np.ndarray:
         """The xy points of object ``i``'s geometry in the world (its support outline is their convex hull)."""
-        slot = self.world.slots[self.slots[i]]
-        rot = self.data.xmat[slot.body].reshape(3, 3)
-        return (slot.vertices @ rot[:2].T) + self.data.xpos[slot.body][:2]
+        return world_outline(self.world, self.data, self.slots[i])
 
     def speed(self, i: int) -> float:
         slot = self.world.slots[self.slots[i]]

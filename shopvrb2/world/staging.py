@@ -165,6 +165,13 @@ def object_speed(world: World, data: mujoco.MjData, slot_index: int) -> float:
     return float(np.linalg.norm(data.qvel[slot.qvel : slot.qvel + 3]))
 
 
+def world_outline(world: World, data: mujoco.MjData, slot_index: int) -> np.ndarray:
+    """The xy points of a pooled body's geometry in the world (its support outline is their convex hull)."""
+    slot = world.slots[slot_index]
+    rot = data.xmat[slot.body].reshape(3, 3)
+    return (slot.vertices @ rot[:2].T) + data.xpos[slot.body][:2]
+
+
 def world_aabb(world: World, data: mujoco.MjData, slot_index: int) -> tuple[np.ndarray, np.ndarray]:
     """World-frame axis-aligned bounding box of a pooled body's visual geometry."""
     slot = world.slots[slot_index]

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import dataclasses
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -50,23 +49,30 @@ def _frame_pattern(frame: str) -> re.Pattern:
     return re.compile(re.sub(r"<[A-Z0-9]+>", ".+", text).replace(r"\ ", r"\s*"), re.IGNORECASE)
 
 
-def test_a_family_no_set_of_the_drawn_size_can_pose_is_posed_on_more_objects():
-    """Scene 1149 of a 50-per-family level run (seed 41): no set of its 4 objects held a held-out combination
-    that a weight-ordered stack could refer to in 2000 draws, and generation stopped. A set of 5 can."""
-    from shopvrb2.generators.pipeline import _generator, _object_set, _settings
-    from shopvrb2.generators.templates import resolve_families
+def test_a_family_no_set_of_the_drawn_size_can_pose_is_posed_on_more_objects(monkeypatch):
+    """A split whose sets of the drawn 4 objects never serve it (here: a policy that accepts only sets of 5 or
+    more, as a held-out combination a weight-ordered stack must refer to did on scene 1149 of a 50-per-family
+    level run) gets a set of 5 after ``MAX_OBJECT_SETS`` draws, instead of stopping generation."""
+    from shopvrb2.generators import scenes
+    from shopvrb2.generators.levels import SamplingPolicy
 
-    families = resolve_families("all", "default")
-    config = GenerateConfig(scenes=20 + 50 * len(families), seed=41, split_ratios=(20, 0, 50 * len(families)),
-                            sequences=False, levels=("all",), level_episodes=50, shard_size=100,
-                            scene=SceneSettings(width=160, height=120))
-    task = [t for t in plan(config, Path("unused")) if t.split == "heldout_combinations"][1]
-    levels = resolve_levels("all")
-    template = next(level for level in levels if level.name == task.split).templates(families)[
-        (1149 - task.split_start) % len(families)]
-    generator = _generator(_object_set(task), _settings(task))  # the process's cached one: not closed here
-    scene = generator.make(1149, task.scene_seed, task.split, template, policy_for(task.split, levels))
-    assert template.family == "stack_order" and len(scene.objects) == 5 and scene.instruction
+    class FiveOrMore(SamplingPolicy):
+        def accepts(self, draws) -> bool:
+            return len(draws) >= 5
+
+    monkeypatch.setattr(scenes, "MAX_OBJECT_SETS", 50)
+    settings = SceneSettings(width=160, height=120)
+    seed = 12
+    index = next(i for i in range(100) if scenes.scene_rng(seed, i, 0).integers(settings.min_objects,
+                                                                            settings.max_objects + 1) == 4)
+    template = next(t for t in builtin_templates() if t.family == "stack")
+    generator = scenes.SceneGenerator("shop-vrb2", settings)
+    try:
+        scene = generator.make(index, seed, "test", template, FiveOrMore())
+    finally:
+        generator.close()
+    assert len(scene.objects) == 5 and scene.family == "stack" and scene.instruction
+    assert scene.instruction_resamples >= 50
 
 
 def test_levels_resolve_by_name_or_number_and_unknown_ones_are_refused():
