@@ -7,34 +7,43 @@ level) never makes a task that no agent can carry out. Two tests, the cheap one 
   another, the spot of the named half that :func:`shopvrb2.sim.primitives.free_spot` would rank first, as
   a disk around its footprint; the half has room when every such spot keeps ``ROOM_CLEARANCE`` from the
   neighbours. ``free_spot`` itself also keeps the hand (21 cm along its closing axis), the forearm and the
-  fingers clear, which depend on the grasp; over 280 crowded hand-built halves, no layout this test passed
-  left ``move`` without a spot (``docs/levels.md``, "Room on a table part").
+  fingers clear, which depend on the grasp, so this test keeps wide margins for them: of 199 crowded
+  hand-built halves it passed 54, and ``move`` found a spot in 53; in the other, objects staged overlapping
+  pushed each other across the half in the first steps (a generated layout is settled first; ``docs/levels.md``,
+  "Room on a table part").
 - :func:`move_finds_spots`, where the first says no: the benchmark's own primitives carry each object there
   with the grasp any agent's ``approach`` gets, and ``move(side)`` is asked for its spot.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
+from functools import cached_property
 
 import mujoco
 import numpy as np
 
+from shopvrb2.catalog.shapes import GraspGeometry
 from shopvrb2.records import Action
 from shopvrb2.sim.checks import wholly_on_side
 from shopvrb2.sim.grasp import (
     FOREARM_BOTTOM,
     FOREARM_RADIUS,
     HAND_BOTTOM,
-    HAND_HALF_LENGTH,
     box_distances,
     forearm_line,
+    hand_outline,
+    plan_grasp,
 )
 from shopvrb2.sim.primitives import (
+    GRASP_REACH,
     MIN_SPOT_CLEARANCE,
     PLACE_REACH,
     REACH,
     SIDE_MARGIN,
+    TABLE_HI,
+    TABLE_LO,
     ZONE_X,
     ZONE_Y,
     ZONES,
@@ -42,22 +51,40 @@ from shopvrb2.sim.primitives import (
 )
 from shopvrb2.sim.simulation import Simulation
 from shopvrb2.world.assembly import World
-from shopvrb2.world.staging import world_aabb, world_outline
+from shopvrb2.world.staging import object_pose, world_aabb, world_outline
 
 #: m between a spot's disk and any neighbour's footprint: ``free_spot``'s 8 mm and a finger's 2 cm band
-#: outside a round neighbour's rim
+#: outside a round neighbour's rim, with margin
 ROOM_CLEARANCE = MIN_SPOT_CLEARANCE + 0.028
+#: m the hand and the forearm keep from a tall neighbour: ``free_spot``'s 8 mm and 1.5 cm for what the arm
+#: nudges on its way in (a neighbour moved 1.3 cm towards the forearm in a crowded hand-built half)
+PART_CLEARANCE = MIN_SPOT_CLEARANCE + 0.015
 ROOM_GRID = 0.01  # m
 
 
 @dataclass(frozen=True)
 class Footprint:
-    """What the room test knows of one object: its world xy points, its top over the table (m), and the
-    height over its base a grasp holds it at (m; None: not graspable)."""
+    """What the room test knows of one object: its world xy points and box, its origin and heading, and
+    how a grasp holds it (None: not graspable)."""
 
     outline: np.ndarray
-    top: float
-    grip_height: float | None
+    lo: np.ndarray
+    hi: np.ndarray
+    origin: np.ndarray
+    yaw: float
+    grasp: GraspGeometry | None
+
+    @cached_property
+    def disk(self) -> tuple[np.ndarray, float]:
+        """(centre, radius) of the disk about the middle of its xy box that holds all of its outline."""
+        centre = (self.lo[:2] + self.hi[:2]) / 2
+        return centre, float(np.max(np.linalg.norm(self.outline - centre, axis=1)))
+
+    def moved_to(self, origin: np.ndarray) -> Footprint:
+        """The same object standing with its origin at ``origin`` (xy), its heading kept."""
+        shift = np.append(origin - self.origin[:2], 0.0)
+        return replace(self, outline=self.outline + shift[:2], lo=self.lo + shift, hi=self.hi + shift,
+                       origin=self.origin + shift)
 
 
 def layout_footprints(world: World, data: mujoco.MjData, slots: list[int]) -> list[Footprint]:
@@ -65,69 +92,82 @@ def layout_footprints(world: World, data: mujoco.MjData, slots: list[int]) -> li
     out = []
     for slot in slots:
         lo, hi = world_aabb(world, data, slot)
-        grasp = world.slots[slot].grasp
-        out.append(Footprint(world_outline(world, data, slot), float(hi[2] - lo[2]), grasp.grip_z if grasp else None))
+        rot = data.xmat[world.slots[slot].body].reshape(3, 3)
+        origin = object_pose(world, data, slot)[0]
+        out.append(Footprint(world_outline(world, data, slot), lo, hi, origin, math.atan2(rot[1, 0], rot[0, 0]),
+                             world.slots[slot].grasp))
     return out
 
 
-def _disk(outline: np.ndarray) -> tuple[np.ndarray, float]:
-    """(centre, radius) of the disk about the middle of an xy outline's box that holds all of it."""
-    centre = (outline.min(axis=0) + outline.max(axis=0)) / 2
-    return centre, float(np.max(np.linalg.norm(outline - centre, axis=1)))
-
-
-def _gaps(points: np.ndarray, radius: float, outline: np.ndarray) -> np.ndarray:
+def _gaps(points: np.ndarray, radius: float, other: Footprint) -> np.ndarray:
     """Distances from disks of ``radius`` at ``points`` to a neighbour's footprint, from below: the larger of
     the gap to its containing disk and the gap to its box."""
-    centre, r = _disk(outline)
+    centre, r = other.disk
     to_disk = np.linalg.norm(points - centre, axis=1) - r
-    to_box = box_distances(points, outline.min(axis=0), outline.max(axis=0))
-    return np.maximum(to_disk, to_box) - radius
+    return np.maximum(to_disk, box_distances(points, other.lo[:2], other.hi[:2])) - radius
+
+
+def _planned_hand(mover: Footprint, others: list[Footprint]) -> tuple[np.ndarray, np.ndarray, float]:
+    """(the object's origin minus the grip site in xy, the hand's closing axis, the grip site's height over
+    the object's base) of the grasp ``approach`` plans on this layout; the hand keeps both while it carries."""
+    obstacles = [(f.lo[:2], f.hi[:2], float(f.hi[2])) for f in others]
+    grasp = plan_grasp(mover.grasp, mover.origin, mover.yaw, obstacles, (TABLE_LO, TABLE_HI), reach=GRASP_REACH)
+    axis = np.array([math.cos(grasp.yaw), math.sin(grasp.yaw)])
+    return mover.origin[:2] - grasp.position[:2], axis, float(grasp.position[2] - mover.lo[2])
 
 
 def _spot_gaps(spots: np.ndarray, mover: Footprint, others: list[Footprint]) -> np.ndarray:
-    """Per spot, the least room (m) the mover put down there leaves: its disk to every neighbour, the hand
-    (at any heading, anywhere over the mover) to every neighbour taller than the hand's bottom, and the
-    forearm to every one taller than the forearm's, each less what that part must keep clear of it."""
-    _, radius = _disk(mover.outline)
-    grip = mover.grip_height or 0.0
-    hand_reach = HAND_HALF_LENGTH + radius  # the grip site lies over the object; the hand turns with the grasp
-    forearm = forearm_line(spots)
-    gap = np.full(len(spots), np.inf)
+    """Per spot (the object's origin put there), the least room (m) it leaves: its disk to every neighbour,
+    the hand (as planned, within its reach) to every neighbour taller than the hand's bottom and the forearm
+    to every one taller than it hangs, each less what that part keeps clear of it (-inf out of reach). The
+    hand and the forearm are tested only where the disk has ``ROOM_CLEARANCE``."""
+    radius = mover.disk[1]
+    gap = np.min([_gaps(spots, radius, other) for other in others], axis=0) if others else np.full(len(spots), 1.0)
+    roomy = np.flatnonzero(gap >= ROOM_CLEARANCE)
+    if not len(roomy):
+        return gap
+    offset, axis, grip = _planned_hand(mover, others)
+    hands = spots[roomy] - offset
+    reach = np.hypot(hands[:, 0], hands[:, 1])
+    near = np.where((REACH[0] <= reach) & (reach <= PLACE_REACH), gap[roomy], -np.inf)
+    hand, forearm = hand_outline(hands, axis, np.array([-axis[1], axis[0]])), forearm_line(hands)
+    extra = ROOM_CLEARANCE - PART_CLEARANCE  # the hand's and the forearm's gaps ranked as the disk's
     for other in others:
-        gap = np.minimum(gap, _gaps(spots, radius, other.outline))
-        if other.top > grip + HAND_BOTTOM:
-            gap = np.minimum(gap, _gaps(spots, hand_reach, other.outline) + ROOM_CLEARANCE - MIN_SPOT_CLEARANCE)
-        if other.top > grip + FOREARM_BOTTOM:
-            lo, hi = other.outline.min(axis=0), other.outline.max(axis=0)
-            to_forearm = box_distances(forearm, lo, hi).min(axis=1) - FOREARM_RADIUS - radius
-            gap = np.minimum(gap, to_forearm + ROOM_CLEARANCE - MIN_SPOT_CLEARANCE)
+        top, lo, hi = float(other.hi[2] - mover.lo[2]), other.lo[:2], other.hi[:2]
+        if top > grip + HAND_BOTTOM:
+            near = np.minimum(near, box_distances(hand, lo, hi).min(axis=1) + extra)
+        if top > grip + FOREARM_BOTTOM:
+            near = np.minimum(near, box_distances(forearm, lo, hi).min(axis=1) - FOREARM_RADIUS + extra)
+    gap[roomy] = near
     return gap
 
 
 def table_part_has_room(footprints: list[Footprint], targets: list[int], side: str) -> bool:
     """Whether each object of ``targets`` (indices into ``footprints``) not yet wholly on ``side``'s half can
-    be put down there, in turn, within the hand's reach and ``ROOM_CLEARANCE`` clear of every other object
-    (the ones put down before it included), with the hand and the forearm clear of the tall ones."""
+    be put down there, in turn, with the grasp ``approach`` plans for it, within the hand's reach and
+    ``ROOM_CLEARANCE`` clear of every other object (the ones put down before it included), the hand and the
+    forearm clear of the tall ones."""
     x, y = (g.ravel() for g in np.meshgrid(np.arange(ZONE_X[0], ZONE_X[1] + 1e-9, ROOM_GRID),
                                            np.arange(ZONE_Y[0], ZONE_Y[1] + 1e-9, ROOM_GRID), indexing="ij"))
     points = np.column_stack([x, ZONES[side] * y])
-    reach = np.hypot(points[:, 0], points[:, 1])
-    points = points[(REACH[0] <= reach) & (reach <= PLACE_REACH)]
     placed = list(footprints)
     for i in [i for i in targets if not (ZONES[side] * footprints[i].outline[:, 1] > 0).all()]:
-        centre, radius = _disk(footprints[i].outline)
-        spots = points[ZONES[side] * points[:, 1] - radius > SIDE_MARGIN]
+        mover = footprints[i]
+        if mover.grasp is None:
+            return False
+        # the object's footprint relative to its origin, wholly on the half
+        below, above = mover.outline.min(axis=0) - mover.origin[:2], mover.outline.max(axis=0) - mover.origin[:2]
+        on_half = points[:, 1] + below[1] > SIDE_MARGIN if ZONES[side] > 0 else points[:, 1] + above[1] < -SIDE_MARGIN
+        spots = points[on_half]
         if not len(spots):
             return False
-        gap = _spot_gaps(spots, footprints[i], [f for j, f in enumerate(placed) if j != i])
+        gap = _spot_gaps(spots, mover, [f for j, f in enumerate(placed) if j != i])
         if gap.max() < ROOM_CLEARANCE:
             return False
         # free_spot's choice: the most room up to 6 cm, then the nearest to the middle of the half
         room = np.minimum(gap, 0.06).round(3)
         middle = -np.hypot(spots[:, 0] - 0.5, np.abs(spots[:, 1]) - 0.19)
-        best = spots[np.lexsort((middle, room))[-1]]
-        placed[i] = Footprint(footprints[i].outline - centre + best, footprints[i].top, footprints[i].grip_height)
+        placed[i] = mover.moved_to(spots[np.lexsort((middle, room))[-1]])
     return True
 
 
