@@ -6,11 +6,9 @@ level) never makes a task that no agent can carry out. Two tests, the cheap one 
 - :func:`table_part_has_room`, on the settled layout before any grasp: each object to move gets, one after
   another, the spot of the named half that :func:`shopvrb2.sim.primitives.free_spot` would rank first, as
   a disk around its footprint; the half has room when every such spot keeps ``ROOM_CLEARANCE`` from the
-  neighbours. ``free_spot`` itself also keeps the hand (21 cm along its closing axis), the forearm and the
-  fingers clear, which depend on the grasp, so this test keeps wide margins for them: of 199 crowded
-  hand-built halves it passed 54, and ``move`` found a spot in 53; in the other, objects staged overlapping
-  pushed each other across the half in the first steps (a generated layout is settled first; ``docs/levels.md``,
-  "Room on a table part").
+  neighbours and the hand and the forearm, placed as the grasp ``approach`` plans holds the object, keep
+  ``PART_CLEARANCE`` from the tall ones. Of 200 crowded hand-built halves it passed 75, and ``move`` found a
+  spot in every one (``docs/levels.md``, "Room on a table part").
 - :func:`move_finds_spots`, where the first says no: the benchmark's own primitives carry each object there
   with the grasp any agent's ``approach`` gets, and ``move(side)`` is asked for its spot.
 """
@@ -26,16 +24,8 @@ import numpy as np
 
 from shopvrb2.catalog.shapes import GraspGeometry
 from shopvrb2.records import Action
+from shopvrb2.sim import grasp as gripper
 from shopvrb2.sim.checks import wholly_on_side
-from shopvrb2.sim.grasp import (
-    FOREARM_BOTTOM,
-    FOREARM_RADIUS,
-    HAND_BOTTOM,
-    box_distances,
-    forearm_line,
-    hand_outline,
-    plan_grasp,
-)
 from shopvrb2.sim.primitives import (
     GRASP_REACH,
     MIN_SPOT_CLEARANCE,
@@ -104,14 +94,14 @@ def _gaps(points: np.ndarray, radius: float, other: Footprint) -> np.ndarray:
     the gap to its containing disk and the gap to its box."""
     centre, r = other.disk
     to_disk = np.linalg.norm(points - centre, axis=1) - r
-    return np.maximum(to_disk, box_distances(points, other.lo[:2], other.hi[:2])) - radius
+    return np.maximum(to_disk, gripper.box_distances(points, other.lo[:2], other.hi[:2])) - radius
 
 
 def _planned_hand(mover: Footprint, others: list[Footprint]) -> tuple[np.ndarray, np.ndarray, float]:
     """(the object's origin minus the grip site in xy, the hand's closing axis, the grip site's height over
     the object's base) of the grasp ``approach`` plans on this layout; the hand keeps both while it carries."""
     obstacles = [(f.lo[:2], f.hi[:2], float(f.hi[2])) for f in others]
-    grasp = plan_grasp(mover.grasp, mover.origin, mover.yaw, obstacles, (TABLE_LO, TABLE_HI), reach=GRASP_REACH)
+    grasp = gripper.plan_grasp(mover.grasp, mover.origin, mover.yaw, obstacles, (TABLE_LO, TABLE_HI), reach=GRASP_REACH)
     axis = np.array([math.cos(grasp.yaw), math.sin(grasp.yaw)])
     return mover.origin[:2] - grasp.position[:2], axis, float(grasp.position[2] - mover.lo[2])
 
@@ -130,14 +120,14 @@ def _spot_gaps(spots: np.ndarray, mover: Footprint, others: list[Footprint]) -> 
     hands = spots[roomy] - offset
     reach = np.hypot(hands[:, 0], hands[:, 1])
     near = np.where((REACH[0] <= reach) & (reach <= PLACE_REACH), gap[roomy], -np.inf)
-    hand, forearm = hand_outline(hands, axis, np.array([-axis[1], axis[0]])), forearm_line(hands)
+    hand, forearm = gripper.hand_outline(hands, axis, np.array([-axis[1], axis[0]])), gripper.forearm_line(hands)
     extra = ROOM_CLEARANCE - PART_CLEARANCE  # the hand's and the forearm's gaps ranked as the disk's
     for other in others:
         top, lo, hi = float(other.hi[2] - mover.lo[2]), other.lo[:2], other.hi[:2]
-        if top > grip + HAND_BOTTOM:
-            near = np.minimum(near, box_distances(hand, lo, hi).min(axis=1) + extra)
-        if top > grip + FOREARM_BOTTOM:
-            near = np.minimum(near, box_distances(forearm, lo, hi).min(axis=1) - FOREARM_RADIUS + extra)
+        if top > grip + gripper.HAND_BOTTOM:
+            near = np.minimum(near, gripper.box_distances(hand, lo, hi).min(axis=1) + extra)
+        if top > grip + gripper.FOREARM_BOTTOM:
+            near = np.minimum(near, gripper.box_distances(forearm, lo, hi).min(axis=1) - gripper.FOREARM_RADIUS + extra)
     gap[roomy] = near
     return gap
 
