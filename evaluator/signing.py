@@ -37,8 +37,8 @@ PROTOCOL_VERSION = "11"  # benchmark protocol: fixed seed and budgets below, no 
 #    set-point is bounded in length within the zone it works in
 # 9: the free spot keeps each finger 2 cm outside the rim of a round neighbour taller than the fingers' bottom
 # 10: a close that touches with one pad pushes on under force control (a grasp planned off the wall's centre)
-# 11: weight answers pass within 4 σ of the scale plus its 0.8 g simulated bias (was 3 σ plus 0.5 g); the
-#     generator poses a move to a table part only where that half has room
+# 11: weight answers allow the scale's measured 0.8 g simulated bias (was 0.5 g; still 3 σ); the generator
+#     poses a move to a table part only where that half has room
 PROTOCOL = {"seed": 0, "max_primitives": 60}  # what a ranked run must use
 SIGNATURE = "signature.json"
 SIGNED_FILES = ("metadata.json", "results.parquet", "actions.parquet")

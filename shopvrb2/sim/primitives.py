@@ -77,6 +77,8 @@ FLAT_SUPPORT_MARGIN = 0.015  # m: a footprint put on a flat support stays this f
 #: rim included), measured from the object's base; a bowl's wall above it may overhang the outline
 FLAT_RIM_ALLOWANCE = 0.005
 ON_FLAT_ROOM = 0.02  # m: a free spot on a flat support ranks as one with this much room on the table, at most
+SPOT_ROOM_CAP = 0.06  # m: free spots rank by their room up to this, then by nearness to SPOT_MIDDLE
+SPOT_MIDDLE = (0.5, 0.19)  # m: (x, |y|) of the middle of a table part, where the hand works best
 WEIGH_SECONDS = READING_SECONDS  # the scale averages the wrist force this long
 PRESS_DEPTH = 0.003  # m the set-point goes below the landing point of a lowered object
 # m below the table top that a lowered object is searched down to for contact: a bowl held by its rim
@@ -407,8 +409,8 @@ def _best_spot(side: str, step: float, offset: np.ndarray, footprint: _HeldFootp
     best, best_key = None, None
     for k in np.flatnonzero(gap >= MIN_SPOT_CLEARANCE):
         # the table before a plate, tray or board (a rim, a curved or soft floor) wherever it has room
-        room = min(float(gap[k]), ON_FLAT_ROOM if on_flat[k] else 0.06)
-        key = (round(room, 3), -float(np.hypot(x[k] - 0.5, y_abs[k] - 0.19)))
+        room = min(float(gap[k]), ON_FLAT_ROOM if on_flat[k] else SPOT_ROOM_CAP)
+        key = (round(room, 3), -float(np.hypot(x[k] - SPOT_MIDDLE[0], y_abs[k] - SPOT_MIDDLE[1])))
         if best_key is None or key > best_key:
             best, best_key = points[k].copy(), key
     return best

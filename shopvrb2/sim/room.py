@@ -32,6 +32,8 @@ from shopvrb2.sim.primitives import (
     PLACE_REACH,
     REACH,
     SIDE_MARGIN,
+    SPOT_MIDDLE,
+    SPOT_ROOM_CAP,
     TABLE_HI,
     TABLE_LO,
     ZONE_X,
@@ -41,7 +43,7 @@ from shopvrb2.sim.primitives import (
 )
 from shopvrb2.sim.simulation import Simulation
 from shopvrb2.world.assembly import World
-from shopvrb2.world.staging import object_pose, world_aabb, world_outline
+from shopvrb2.world.staging import object_pose, world_aabb, world_outline, world_yaw
 
 #: m between a spot's disk and any neighbour's footprint: ``free_spot``'s 8 mm and a finger's 2 cm band
 #: outside a round neighbour's rim, with margin
@@ -82,10 +84,8 @@ def layout_footprints(world: World, data: mujoco.MjData, slots: list[int]) -> li
     out = []
     for slot in slots:
         lo, hi = world_aabb(world, data, slot)
-        rot = data.xmat[world.slots[slot].body].reshape(3, 3)
-        origin = object_pose(world, data, slot)[0]
-        out.append(Footprint(world_outline(world, data, slot), lo, hi, origin, math.atan2(rot[1, 0], rot[0, 0]),
-                             world.slots[slot].grasp))
+        out.append(Footprint(world_outline(world, data, slot), lo, hi, object_pose(world, data, slot)[0],
+                             world_yaw(world, data, slot), world.slots[slot].grasp))
     return out
 
 
@@ -154,9 +154,9 @@ def table_part_has_room(footprints: list[Footprint], targets: list[int], side: s
         gap = _spot_gaps(spots, mover, [f for j, f in enumerate(placed) if j != i])
         if gap.max() < ROOM_CLEARANCE:
             return False
-        # free_spot's choice: the most room up to 6 cm, then the nearest to the middle of the half
-        room = np.minimum(gap, 0.06).round(3)
-        middle = -np.hypot(spots[:, 0] - 0.5, np.abs(spots[:, 1]) - 0.19)
+        # free_spot's choice: the most room up to SPOT_ROOM_CAP, then the nearest to the middle of the half
+        room = np.minimum(gap, SPOT_ROOM_CAP).round(3)
+        middle = -np.hypot(spots[:, 0] - SPOT_MIDDLE[0], np.abs(spots[:, 1]) - SPOT_MIDDLE[1])
         placed[i] = mover.moved_to(spots[np.lexsort((middle, room))[-1]])
     return True
 

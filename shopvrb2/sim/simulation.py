@@ -9,7 +9,6 @@ heuristics, all computed from contacts and poses of the simulator.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import mujoco
@@ -19,7 +18,7 @@ from shopvrb2.records import ObjectState, RobotState, Scene
 from shopvrb2.sim.robot import PHYSICS_HZ, MotionLimits, Robot
 from shopvrb2.sim.sensors import TARE_SECONDS, ScaleNoise, SqueezeSettings, WristScale
 from shopvrb2.world.assembly import World, build_scene_world
-from shopvrb2.world.staging import stage_scene, world_aabb, world_outline
+from shopvrb2.world.staging import stage_scene, world_aabb, world_outline, world_yaw
 
 TABLE, FINGER_1, FINGER_2, ROBOT, OTHER = -1, -2, -3, -4, -5
 APPROACH_RADIUS = 0.015  # m: the grip site within this of a grasp point counts as "approached"
@@ -141,8 +140,7 @@ class Simulation:
         return self.data.qpos[slot.qpos : slot.qpos + 3].copy(), self.data.qpos[slot.qpos + 3 : slot.qpos + 7].copy()
 
     def yaw(self, i: int) -> float:
-        rot = self.data.xmat[self.world.slots[self.slots[i]].body].reshape(3, 3)
-        return math.atan2(rot[1, 0], rot[0, 0])
+        return world_yaw(self.world, self.data, self.slots[i])
 
     def aabb(self, i: int) -> tuple[np.ndarray, np.ndarray]:
         return world_aabb(self.world, self.data, self.slots[i])

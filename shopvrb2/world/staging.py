@@ -165,6 +165,12 @@ def object_speed(world: World, data: mujoco.MjData, slot_index: int) -> float:
     return float(np.linalg.norm(data.qvel[slot.qvel : slot.qvel + 3]))
 
 
+def world_yaw(world: World, data: mujoco.MjData, slot_index: int) -> float:
+    """A pooled body's heading about the vertical (rad)."""
+    rot = data.xmat[world.slots[slot_index].body].reshape(3, 3)
+    return math.atan2(rot[1, 0], rot[0, 0])
+
+
 def world_outline(world: World, data: mujoco.MjData, slot_index: int) -> np.ndarray:
     """The xy points of a pooled body's geometry in the world (its support outline is their convex hull)."""
     slot = world.slots[slot_index]
